@@ -1,0 +1,313 @@
+"""The hoop-and-pole dynamics model (paper (1)-(5), SPEC §1-§2), built on Pinocchio.
+
+The pole's joints are followed by a serial chain of standard joints for the contact
+coordinates (theta, z_o, the offset r_p, phi, psi, the offset l_h, gamma) ending in the
+hoop body. Pinocchio gives the unconstrained mass matrix M and nonlinear effects of that
+tree; the rolling constraints (3)-(5), qdot = S(q) nu, reduce it by Lagrange-d'Alembert:
+
+    S^T M S nu_dot + S^T (M S_dot nu + nle(q, S nu)) = [0; u].
+
+Conventions (SPEC §1): q = [gamma, psi, z_o, theta, phi, q_p...],
+nu = [gamma_dot, psi_dot, qp_dot...]. SI units; world z up, gravity -g0 z_w.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from hoop_core.params import Params, pole_coordinate_names
+
+# Pole joints for each coordinate name (SPEC §1 table): translations along the world
+# axes, then R = Rx(alpha1) Ry(alpha2) [Rz(alpha3)] as a serial chain.
+_POLE_JOINTS = {
+    "x": pin.JointModelPX,
+    "y": pin.JointModelPY,
+    "z": pin.JointModelPZ,
+    "alpha1": pin.JointModelRX,
+    "alpha2": pin.JointModelRY,
+    "alpha3": pin.JointModelRZ,
+}
+
+# Index of each contact coordinate in the Pinocchio tree, after the m pole joints.
+_PIN_THETA, _PIN_Z_O, _PIN_PHI, _PIN_PSI, _PIN_GAMMA = range(5)
+
+
+@dataclass(frozen=True)
+class ContactWrench:
+    """Wrench of the pole on the hoop at the contact point, in the contact frame.
+
+    normal [N] along x_c (positive: the pole pushes the hoop, contact holds);
+    tangential [N] along (y_c, z_c); torsion [N m] about x_c (the no-spin constraint);
+    rolling_moment [N m] about (y_c, z_c): zero for an ideal rolling contact, kept as a
+    consistency check. force_world [N] is the same force in world coordinates.
+    """
+
+    normal: float
+    tangential: np.ndarray
+    torsion: float
+    rolling_moment: np.ndarray
+    force_world: np.ndarray
+
+    @property
+    def friction_ratio(self) -> float:
+        """|F_t| / F_n: the friction coefficient the contact needs (inf if F_n <= 0)."""
+        if self.normal <= 0.0:
+            return math.inf
+        return float(np.linalg.norm(self.tangential)) / self.normal
+
+
+def check_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
+    """`value` as a float64 vector of `size` finite entries, or a ValueError naming it."""
+    array = value if type(value) is np.ndarray else np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
+    if array.dtype != np.float64:
+        array = array.astype(float)
+    if not np.isfinite(array).all():
+        raise ValueError(f"{name} contains non-finite values: {array}")
+    return array
+
+
+def _build_tree(params: Params, pole_names: tuple[str, ...]) -> pin.Model:
+    """Pinocchio tree: pole joints, then theta, z_o, phi, psi, gamma and the hoop."""
+    model = pin.Model()
+    model.name = "hoop_pole"
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -params.g0]), np.zeros(3))
+    identity = pin.SE3.Identity()
+    parent = 0
+    for name in pole_names:
+        parent = model.addJoint(parent, _POLE_JOINTS[name](), identity, f"pole_{name}")
+    pole_inertia = pin.Inertia(
+        params.m_p,
+        np.zeros(3),
+        np.diag(
+            [params.pole_transverse_inertia] * 2 + [params.pole_axial_inertia]
+        ),
+    )
+    model.appendBodyToJoint(parent, pole_inertia, identity)
+    # theta: about z_p through the pole axis; z_o: along z_p.
+    parent = model.addJoint(parent, pin.JointModelRZ(), identity, "theta")
+    parent = model.addJoint(parent, pin.JointModelPZ(), identity, "z_o")
+    # phi: the frame at the contact has axes (x_c, e_theta, e_z); y_c = Rx(-phi) e_theta,
+    # so phi turns about -x_c.
+    at_contact = pin.SE3(np.eye(3), np.array([params.r_p, 0.0, 0.0]))
+    parent = model.addJoint(
+        parent, pin.JointModelRevoluteUnaligned(-1.0, 0.0, 0.0), at_contact, "phi"
+    )
+    # psi: about y_c; afterwards the x axis is -u (hoop centre towards the contact).
+    parent = model.addJoint(parent, pin.JointModelRY(), identity, "psi")
+    # gamma: at the hoop centre o_h = c + l_h u, about z_h = u x y_c, which is -z of
+    # the frame left by psi: flip it by Rx(pi) so the joint is a plain z revolute.
+    at_centre = pin.SE3(pin.utils.rotate("x", math.pi), np.array([-params.l_h, 0.0, 0.0]))
+    parent = model.addJoint(parent, pin.JointModelRZ(), at_centre, "gamma")
+    hoop_inertia = pin.Inertia(
+        params.m_h,
+        np.zeros(3),
+        np.diag([params.hoop_diametral_inertia] * 2 + [params.hoop_axial_inertia]),
+    )
+    model.appendBodyToJoint(parent, hoop_inertia, identity)
+    return model
+
+
+class HoopPoleModel:
+    """Reduced dynamics of the hoop rolling on a pole with `pole_dofs` degrees of freedom.
+
+    Arrays are numpy float64. q has 5 + m entries, nu 2 + m, u m (forces [N] on the
+    translations, torques [N m] conjugate to the angles), where m = len(pole_names).
+    """
+
+    def __init__(self, params: Params, pole_dofs: str = "xy_rxry") -> None:
+        if not isinstance(params, Params):
+            raise TypeError(f"params must be a hoop_core.Params, got {type(params).__name__}")
+        self.params = params
+        self.pole_dofs = pole_dofs
+        self.pole_names = pole_coordinate_names(pole_dofs)
+        self.m = len(self.pole_names)
+        self.nq = 5 + self.m
+        self.nv = 2 + self.m
+        self.pin_model = _build_tree(params, self.pole_names)
+        self.pin_data = self.pin_model.createData()
+        m = self.m
+        # Pinocchio's coordinate order as indices into q (SPEC order).
+        self._pin_from_q = np.array([*range(5, 5 + m), 3, 2, 4, 1, 0])
+        self._hoop_joint = self.pin_model.getJointId("gamma")
+        self._phi_joint = self.pin_model.getJointId("phi")
+        self._pole_joint = self._hoop_joint - 5
+        # Constant part of S (Pinocchio rows, nu columns); the gamma column is filled
+        # per state.
+        self._S = np.zeros((5 + m, 2 + m))
+        self._S[np.arange(m), 2 + np.arange(m)] = 1.0
+        self._S[m + _PIN_PSI, 1] = 1.0
+        self._S[m + _PIN_GAMMA, 0] = 1.0
+        self._theta_rate = params.l_h / params.r_p
+
+    # ---- input checks -------------------------------------------------------------
+    def check_state(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Validate sizes and finiteness of (q, nu); returns them as float arrays."""
+        return check_vector(q, self.nq, "q"), check_vector(nu, self.nv, "nu")
+
+    # ---- constraint map (3)-(5) --------------------------------------------------
+    def _constraint_column(self, q: np.ndarray) -> tuple[float, float, float]:
+        """Rates of (theta, z_o, phi) per unit gamma_dot, paper (3)-(5)."""
+        l_h = self.params.l_h
+        phi, psi = q[4], q[1]
+        return self._theta_rate * math.cos(phi), -l_h * math.sin(phi), -math.sin(psi)
+
+    def _S_pin(self, q: np.ndarray) -> np.ndarray:
+        theta_rate, z_o_rate, phi_rate = self._constraint_column(q)
+        m = self.m
+        S = self._S
+        S[m + _PIN_THETA, 0] = theta_rate
+        S[m + _PIN_Z_O, 0] = z_o_rate
+        S[m + _PIN_PHI, 0] = phi_rate
+        return S
+
+    def _S_dot_nu_pin(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """S_dot nu in Pinocchio order: the constraint drift of (3)-(5)."""
+        l_h, m = self.params.l_h, self.m
+        phi, psi = q[4], q[1]
+        gamma_dot, psi_dot = nu[0], nu[1]
+        phi_dot = -math.sin(psi) * gamma_dot
+        drift = np.zeros(5 + m)
+        drift[m + _PIN_THETA] = -self._theta_rate * math.sin(phi) * phi_dot * gamma_dot
+        drift[m + _PIN_Z_O] = -l_h * math.cos(phi) * phi_dot * gamma_dot
+        drift[m + _PIN_PHI] = -math.cos(psi) * psi_dot * gamma_dot
+        return drift
+
+    def qdot(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """All coordinate rates [gamma, psi, z_o, theta, phi, q_p]_dot from nu, (3)-(5)."""
+        q, nu = self.check_state(q, nu)
+        return self._qdot(q, nu)
+
+    def _qdot(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        theta_rate, z_o_rate, phi_rate = self._constraint_column(q)
+        gamma_dot = nu[0]
+        rates = np.empty(self.nq)
+        rates[0] = gamma_dot
+        rates[1] = nu[1]
+        rates[2] = z_o_rate * gamma_dot
+        rates[3] = theta_rate * gamma_dot
+        rates[4] = phi_rate * gamma_dot
+        rates[5:] = nu[2:]
+        return rates
+
+    # ---- dynamics (1)-(2) -----------------------------------------------------------
+    def _reduced(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(S^T M S, S^T (M S_dot nu + nle)) in nu order."""
+        q_pin = q[self._pin_from_q]
+        S = self._S_pin(q)
+        v_pin = S @ nu
+        tau = pin.rnea(self.pin_model, self.pin_data, q_pin, v_pin, self._S_dot_nu_pin(q, nu))
+        M = pin.crba(self.pin_model, self.pin_data, q_pin)
+        return S.T @ M @ S, S.T @ tau
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Reduced mass matrix [[M_h, T_h], [T_h^T, M_p]] ((2+m) x (2+m)) [SI]."""
+        q, _ = self.check_state(q, np.zeros(self.nv))
+        M_red, _ = self._reduced(q, np.zeros(self.nv))
+        return M_red
+
+    def terms(
+        self, q: np.ndarray, nu: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(M_h, c_h, T_h, M_p, c_p) of the paper's (1)-(2) at (q, nu)."""
+        q, nu = self.check_state(q, nu)
+        M_red, h = self._reduced(q, nu)
+        return M_red[:2, :2], h[:2], M_red[:2, 2:], M_red[2:, 2:], h[2:]
+
+    def forward_dynamics(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """nu_dot = [gamma_dd, psi_dd, qp_dd] under the pole input u [N, N m]."""
+        q, nu = self.check_state(q, nu)
+        return self._forward_dynamics(q, nu, check_vector(u, self.m, "u"))
+
+    def _forward_dynamics(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> np.ndarray:
+        M_red, h = self._reduced(q, nu)
+        rhs = -h
+        rhs[2:] += u
+        _, nu_dot, info = lapack.dposv(M_red, rhs)  # M_red is symmetric positive definite
+        if info != 0:
+            raise np.linalg.LinAlgError(f"reduced mass matrix not positive definite at q = {q}")
+        return nu_dot
+
+    def state_derivative(
+        self, q: np.ndarray, nu: np.ndarray, u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q_dot, nu_dot) for an integrator; inputs assumed already validated."""
+        return self._qdot(q, nu), self._forward_dynamics(q, nu, u)
+
+    # ---- energy, poses, contact wrench -----------------------------------------
+    def energy(self, q: np.ndarray, nu: np.ndarray) -> float:
+        """Total mechanical energy of hoop and pole [J] (potential zero at world z = 0)."""
+        q, nu = self.check_state(q, nu)
+        q_pin = q[self._pin_from_q]
+        v_pin = self._S_pin(q) @ nu
+        kinetic = pin.computeKineticEnergy(self.pin_model, self.pin_data, q_pin, v_pin)
+        potential = pin.computePotentialEnergy(self.pin_model, self.pin_data, q_pin)
+        return float(kinetic + potential)
+
+    def hoop_pose_world(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(R_wh, o_h) of the hoop body frame: z_h its axis, x_h = -u at gamma = 0 [m]."""
+        q, _ = self.check_state(q, np.zeros(self.nv))
+        pin.forwardKinematics(self.pin_model, self.pin_data, q[self._pin_from_q])
+        placement = self.pin_data.oMi[self._hoop_joint]
+        return placement.rotation.copy(), placement.translation.copy()
+
+    def pole_pose_world(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(R_wp, o_p): pole frame orientation and centre of mass in the world [m]."""
+        q, _ = self.check_state(q, np.zeros(self.nv))
+        pin.forwardKinematics(self.pin_model, self.pin_data, q[self._pin_from_q])
+        placement = self.pin_data.oMi[self._pole_joint] if self.m else pin.SE3.Identity()
+        return placement.rotation.copy(), placement.translation.copy()
+
+    def contact_wrench(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> ContactWrench:
+        """Wrench of the pole on the hoop, at the contact point, for the motion (q, nu, nu_dot).
+
+        From Newton-Euler on the hoop (Pinocchio's RNEA: the wrench the contact chain
+        transmits to the hoop body), moved to the contact point and expressed in the
+        contact frame (x_c, y_c, z_c) of SPEC §1.
+        """
+        q, nu = self.check_state(q, nu)
+        nu_dot = check_vector(nu_dot, self.nv, "nu_dot")
+        q_pin = q[self._pin_from_q]
+        S = self._S_pin(q)
+        a_pin = S @ nu_dot + self._S_dot_nu_pin(q, nu)
+        pin.rnea(self.pin_model, self.pin_data, q_pin, S @ nu, a_pin)
+        pin.forwardKinematics(self.pin_model, self.pin_data, q_pin)  # rnea leaves oMi stale
+        # Wrench on the hoop about its centre, in the hoop joint frame.
+        wrench = self.pin_data.f[self._hoop_joint]
+        hoop = self.pin_data.oMi[self._hoop_joint]
+        contact = self.pin_data.oMi[self._phi_joint]  # origin at c, axes (x_c, y_c, z_c)
+        force_w = hoop.rotation @ wrench.linear
+        moment_centre_w = hoop.rotation @ wrench.angular
+        # tau_c = tau_o + (o_h - c) x F
+        moment_c_w = moment_centre_w + np.cross(hoop.translation - contact.translation, force_w)
+        force_c = contact.rotation.T @ force_w
+        moment_c = contact.rotation.T @ moment_c_w
+        return ContactWrench(
+            normal=float(force_c[0]),
+            tangential=force_c[1:].copy(),
+            torsion=float(moment_c[0]),
+            rolling_moment=moment_c[1:].copy(),
+            force_world=force_w,
+        )
+
+    # ---- validity domain (SPEC §2) ---------------------------------------------
+    def domain_violation(self, q: np.ndarray) -> str | None:
+        """Why q lies outside the model's validity domain, or None inside it."""
+        p = self.params
+        if not np.all(np.isfinite(q)):
+            return "non-finite state"
+        z_o, phi = q[2], q[4]
+        if z_o > 0.5 * p.l_p:
+            return f"hoop left the pole past its upper end (z_o = {z_o:.4f} m)"
+        if z_o < -0.5 * p.l_p:
+            return f"hoop left the pole past its lower end (z_o = {z_o:.4f} m)"
+        if math.cos(phi) ** 2 <= p.r_p / p.l_h:
+            return f"ring meets the pole (cos^2(phi) <= r_p/l_h, phi = {phi:.4f} rad)"
+        return None
+
