@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer="Hoop team",
     maintainer_email="dev@hoop-robotics.org",
-    description="ROS-free core of the robotic hula-hoop: model, controllers, estimators, integration.",
+    description=(
+        "ROS-free core of the robotic hula-hoop: model, controllers, estimators, integration."
+    ),
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [

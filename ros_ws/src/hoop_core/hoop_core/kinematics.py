@@ -7,6 +7,7 @@ world. Angles in radians, lengths in metres.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,11 @@ def rot_z(a: float) -> np.ndarray:
     """Rotation matrix about z by angle a [rad]."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rolling_rates(psi: float, phi: float, l_h: float, r_p: float) -> tuple[float, float, float]:
+    """Rates of (theta, z_o, phi) per unit gamma_dot: the rolling constraints (3)-(5)."""
+    return l_h * math.cos(phi) / r_p, -l_h * math.sin(phi), -math.sin(psi)
 
 
 def pole_pose(q_p: np.ndarray, pole_dofs: str) -> tuple[np.ndarray, np.ndarray]:

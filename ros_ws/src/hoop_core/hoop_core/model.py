@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from hoop_core.kinematics import rolling_rates
 from hoop_core.params import Params, pole_coordinate_names
 
 # Pole joints for each coordinate name (SPEC §1 table): translations along the world
@@ -154,9 +155,7 @@ class HoopPoleModel:
     # ---- constraint map (3)-(5) --------------------------------------------------
     def _constraint_column(self, q: np.ndarray) -> tuple[float, float, float]:
         """Rates of (theta, z_o, phi) per unit gamma_dot, paper (3)-(5)."""
-        l_h = self.params.l_h
-        phi, psi = q[4], q[1]
-        return self._theta_rate * math.cos(phi), -l_h * math.sin(phi), -math.sin(psi)
+        return rolling_rates(q[1], q[4], self.params.l_h, self.params.r_p)
 
     def _S_pin(self, q: np.ndarray) -> np.ndarray:
         theta_rate, z_o_rate, phi_rate = self._constraint_column(q)

@@ -1,0 +1,120 @@
+"""Offline closed loop (no ROS): plant integrated finely, controller sampled with
+zero-order hold, hoop measured at the vision rate and propagated in between.
+
+Timing per control tick k (t_k = k T): a hoop measurement of the true state when t_k is
+a vision instant; the controller computes u_k from (hoop estimate, measured pole state);
+the plant integrates [t_k, t_k+1] with u_k held; the estimator predicts with v_p.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoop_core.control.backstepping import HoopControlDomainError
+from hoop_core.control.controller import HoopController
+from hoop_core.estimation.hoop_propagator import HoopStatePropagator
+from hoop_core.integrate import COMPLETED, Trajectory, rk4_advance
+from hoop_core.model import HoopPoleModel
+
+
+@dataclass(frozen=True)
+class LoopTiming:
+    """control_period T [s] (200 Hz), vision_period T_v [s] (50 Hz), plant_dt [s] (RK4)."""
+
+    control_period: float = 0.005
+    vision_period: float = 0.02
+    plant_dt: float = 1e-3
+
+    def __post_init__(self) -> None:
+        for name in ("control_period", "vision_period", "plant_dt"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be positive, got {value}")
+        ratio = self.vision_period / self.control_period
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"vision_period ({self.vision_period} s) must be a whole multiple of "
+                f"control_period ({self.control_period} s)"
+            )
+        if self.plant_dt > self.control_period:
+            raise ValueError(f"plant_dt ({self.plant_dt} s) exceeds the control period")
+
+    @property
+    def ticks_per_frame(self) -> int:
+        """Control ticks per vision frame."""
+        return round(self.vision_period / self.control_period)
+
+
+RECORDED = ("v_p", "u_p", "u_q", "xi", "eta", "hoop_estimate_error", "contact_normal",
+            "contact_friction_ratio")
+
+
+def run_closed_loop(
+    plant: HoopPoleModel,
+    controller: HoopController,
+    q0: np.ndarray,
+    nu0: np.ndarray,
+    duration: float,
+    timing: LoopTiming | None = None,
+    progress: Callable[[float], None] | None = None,
+    record_contact: bool = True,
+) -> Trajectory:
+    """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
+    domain or the controller its own. extra holds the RECORDED series per tick, and
+    `wall_time` [s]. contact_* (normal force [N], friction ratio) are computed from the
+    plant's accelerations when record_contact is set."""
+    timing = timing or LoopTiming()
+    if not (math.isfinite(duration) and duration >= 0.0):
+        raise ValueError(f"duration must be a non-negative number, got {duration}")
+    q, nu = plant.check_state(q0, nu0)
+    T = timing.control_period
+    n_ticks = round(duration / T)
+    estimator = HoopStatePropagator(plant.params)
+    rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *RECORDED)}
+    reason = COMPLETED
+    started = time.perf_counter()
+    for k in range(n_ticks + 1):
+        t = k * T
+        if k % timing.ticks_per_frame == 0:
+            estimator.correct(q[:5], nu[:2])
+        q_est = np.concatenate([estimator.q_c, q[5:]])
+        nu_est = np.concatenate([estimator.nu_h, nu[2:]])
+        try:
+            out = controller.step(t, q_est, nu_est)
+        except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
+            reason = f"controller: {error} at t = {t:.3f} s"
+            break
+        if record_contact:
+            wrench = plant.contact_wrench(q, nu, plant.forward_dynamics(q, nu, out.u))
+            normal, friction = wrench.normal, wrench.friction_ratio
+        else:
+            normal = friction = math.nan
+        for name, value in (("t", t), ("q", q), ("nu", nu), ("u", out.u), ("v_p", out.v_p),
+                            ("u_p", out.u_p), ("u_q", out.u_q), ("xi", out.xi),
+                            ("eta", out.eta),
+                            ("hoop_estimate_error", np.concatenate([q_est - q, nu_est - nu])[
+                                [0, 1, 2, 3, 4, plant.nq, plant.nq + 1]]),
+                            ("contact_normal", normal), ("contact_friction_ratio", friction)):
+            rows[name].append(value)
+        if k == n_ticks:
+            break
+        q, nu, violation = rk4_advance(plant, q, nu, out.u, T, timing.plant_dt)
+        if violation is not None:
+            reason = f"plant: {violation} at t = {t + T:.3f} s"
+            break
+        estimator.predict(T, out.v_p)
+        if progress is not None and (k + 1) % 200 == 0:
+            progress((k + 1) * T)
+    wall = time.perf_counter() - started
+    arrays = {name: np.array(values) for name, values in rows.items()}
+    extra = {name: arrays[name] for name in RECORDED}
+    extra["wall_time"] = np.array(wall)
+    return Trajectory(
+        t=arrays["t"], q=arrays["q"], nu=arrays["nu"], u=arrays["u"], stop_reason=reason,
+        extra=extra,
+    )

@@ -1,0 +1,1 @@
+"""Controllers of the robotic hula-hoop (pole stabilisation, hoop motion)."""

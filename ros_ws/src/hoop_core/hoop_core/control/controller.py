@@ -1,0 +1,104 @@
+"""The paper's controller (§III): NPFL with the null-space projector, backstepping for the
+hoop, periodic LQR for the pole. Two variants (SPEC §7):
+
+- `paper`: the law as printed: f_psi with xi_1 unsaturated, the LQR designed on the
+  printed linearization (P_h u_p external) with Gamma as printed, gain looked up by time;
+- `default`: the working law: xi_1 saturated in f_psi (§7.1), LQR on the exact zero
+  dynamics with Gamma / 100 (§7.2), gain looked up by the measured theta (§7.4).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from hoop_core.control.backstepping import BacksteppingGains, backstepping_law
+from hoop_core.control.npfl import npfl_u_p, pole_input, projector, reduce_hoop_dynamics
+from hoop_core.control.pole_lqr import PoleLqrDesign, PoleStabilizer
+from hoop_core.model import HoopPoleModel
+
+CONTROLLER_VARIANTS = ("default", "paper")
+
+
+def paper_gamma_dot_d(r_p: float, l_h: float) -> float:
+    """gamma_dot_d = 4 pi r_p / l_h [rad/s] (SPEC §4): theta_dot_d = 4 pi rad/s."""
+    return 4.0 * math.pi * r_p / l_h
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """All the controller's choices. `nullspace=False` gives plain NPFL (u_q = 0)."""
+
+    backstepping: BacksteppingGains
+    lqr: PoleLqrDesign = field(default_factory=PoleLqrDesign)
+    nullspace: bool = True
+    variant: str = "default"
+
+    @classmethod
+    def preset(cls, variant: str, gamma_dot_d: float, z_od: float = 0.3) -> ControllerConfig:
+        """The `default` or `paper` variant (module docstring) for the given targets."""
+        if variant == "default":
+            return cls(BacksteppingGains(gamma_dot_d, z_od), PoleLqrDesign(), variant=variant)
+        if variant == "paper":
+            return cls(
+                BacksteppingGains(gamma_dot_d, z_od, xi1_saturation=None),
+                PoleLqrDesign(zero_dynamics="printed", gamma_scale=1.0, schedule="time"),
+                variant=variant,
+            )
+        raise ValueError(f"unknown controller variant {variant!r}; use {CONTROLLER_VARIANTS}")
+
+    def with_backstepping(self, **changes: object) -> ControllerConfig:
+        """A copy with some backstepping gains changed."""
+        return replace(self, backstepping=replace(self.backstepping, **changes))
+
+    def with_lqr(self, **changes: object) -> ControllerConfig:
+        """A copy with some LQR design choices changed."""
+        return replace(self, lqr=replace(self.lqr, **changes))
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One controller step: u [N, N m] on q_p, and its parts (10), (14), (22), (44)."""
+
+    u: np.ndarray
+    v_p: np.ndarray
+    u_p: np.ndarray
+    u_q: np.ndarray
+    xi: np.ndarray
+    eta: np.ndarray
+
+
+class HoopController:
+    """u(q, nu) for the model's pole coordinates; q, nu in SPEC §1 order.
+
+    The hoop part of (q, nu) is the controller's estimate; the pole part is measured.
+    """
+
+    def __init__(self, model: HoopPoleModel, config: ControllerConfig) -> None:
+        self.model = model
+        self.config = config
+        gains = config.backstepping
+        self.stabilizer = (
+            PoleStabilizer(model, gains.gamma_dot_d, gains.z_od, config.lqr)
+            if config.nullspace
+            else None
+        )
+
+    def step(self, t: float, q: np.ndarray, nu: np.ndarray) -> ControlOutput:
+        """The input at time t [s] for the state (q, nu); raises HoopControlDomainError when
+        the backstepping law is undefined, ValueError on bad input."""
+        M_h, c_h, T_h, M_p, c_p = self.model.terms(q, nu)
+        proj = projector(T_h)
+        reduced = reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p)
+        hoop = backstepping_law(q[:5], nu[:2], self.config.backstepping, self.model.params.l_h)
+        u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
+        m = self.model.m
+        if self.stabilizer is None:
+            u_q = np.zeros(m)
+        else:
+            x = np.concatenate([q[5:], nu[2:]])
+            u_q = self.stabilizer.u_q(x, t, q[3])  # (44)
+        u = pole_input(M_p, proj, u_p, u_q)  # (10)
+        return ControlOutput(u=u, v_p=hoop.v_p, u_p=u_p, u_q=u_q, xi=hoop.xi, eta=hoop.eta)

@@ -1,0 +1,78 @@
+"""Noncollocated partial feedback linearization with the null-space projector (paper §III).
+
+Given the terms of (1)-(2), the input u = M_p (P_h u_p + Q_h u_q) (10) with
+u_p = -T_h^+ (c_r + M_r v_p) (14) makes qh_dd = v_p (15) whatever u_q is, since T_h Q_h = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+
+@dataclass(frozen=True)
+class Projector:
+    """T_h^+ (6), P_h (7) and Q_h = I_m - P_h (8) (SPEC §3 corrects I_3 to I_m)."""
+
+    T_pinv: np.ndarray
+    P_h: np.ndarray
+    Q_h: np.ndarray
+
+
+def projector(T_h: np.ndarray) -> Projector:
+    """Right pseudo-inverse and projectors of the 2 x m coupling matrix T_h.
+
+    Raises ValueError if T_h is not of rank 2 (the system is not strongly coupled there).
+    """
+    TTt = T_h @ T_h.T
+    det = TTt[0, 0] * TTt[1, 1] - TTt[0, 1] * TTt[1, 0]
+    if not det > 1e-14 * (TTt[0, 0] * TTt[1, 1] + 1e-300):
+        raise ValueError(f"T_h is rank deficient (det(T_h T_h^T) = {det:.3e}): no NPFL here")
+    inv = np.array([[TTt[1, 1], -TTt[0, 1]], [-TTt[1, 0], TTt[0, 0]]]) / det
+    T_pinv = T_h.T @ inv  # (6)
+    P_h = T_pinv @ T_h  # (7)
+    return Projector(T_pinv=T_pinv, P_h=P_h, Q_h=np.eye(T_h.shape[1]) - P_h)  # (8)
+
+
+def solve_spd(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A^{-1} B for a symmetric positive definite A (Cholesky)."""
+    _, X, info = lapack.dposv(A, B)
+    if info != 0:
+        raise np.linalg.LinAlgError("matrix is not symmetric positive definite")
+    return X
+
+
+@dataclass(frozen=True)
+class ReducedHoopDynamics:
+    """M_r (12), c_r (13), and M_p^{-1} T_h^T, M_p^{-1} c_p for reuse."""
+
+    M_r: np.ndarray
+    c_r: np.ndarray
+    Mp_inv_Th_T: np.ndarray
+    Mp_inv_cp: np.ndarray
+
+
+def reduce_hoop_dynamics(
+    M_h: np.ndarray, c_h: np.ndarray, T_h: np.ndarray, M_p: np.ndarray, c_p: np.ndarray
+) -> ReducedHoopDynamics:
+    """Eliminate qp_dd from (1)-(2): M_r qh_dd + c_r = -T_h M_p^{-1} u (11)-(13)."""
+    X = solve_spd(M_p, np.column_stack([T_h.T, c_p]))
+    Mp_inv_Th_T, Mp_inv_cp = X[:, :2], X[:, 2]
+    return ReducedHoopDynamics(
+        M_r=M_h - T_h @ Mp_inv_Th_T, c_r=c_h - T_h @ Mp_inv_cp,
+        Mp_inv_Th_T=Mp_inv_Th_T, Mp_inv_cp=Mp_inv_cp,
+    )
+
+
+def npfl_u_p(proj: Projector, reduced: ReducedHoopDynamics, v_p: np.ndarray) -> np.ndarray:
+    """u_p = -T_h^+ (c_r + M_r v_p) (14)."""
+    return -proj.T_pinv @ (reduced.c_r + reduced.M_r @ v_p)
+
+
+def pole_input(
+    M_p: np.ndarray, proj: Projector, u_p: np.ndarray, u_q: np.ndarray
+) -> np.ndarray:
+    """u = M_p (P_h u_p + Q_h u_q) (10) [N, N m]."""
+    return M_p @ (proj.P_h @ u_p + proj.Q_h @ u_q)

@@ -1,0 +1,749 @@
+"""Periodic LQR for linear periodic systems x_dot = A(t) x + B(t) u (paper eqs. 39-45).
+
+Data model
+----------
+A(t) and B(t) are given sampled on the uniform grid t_k = k T / N, k = 0..N-1, of one
+period T (``A_grid`` of shape (N, n, n), ``B_grid`` of shape (N, n, m); sample N would
+equal sample 0 and is not passed). Between samples they are interpolated by a periodic
+cubic spline (``scipy.interpolate.CubicSpline`` with ``bc_type="periodic"`` through the
+N + 1 knots t_0..t_N, sample 0 repeated at t_N = T). The spline is C2 and periodic; its
+interpolation error is O(h^4) with h = T / N. Every result below is exact for the
+interpolated system up to the integration error.
+
+Integrator
+----------
+Every linear matrix ODE Z_dot = M(t) Z (state transition, Van Loan blocks for Lyapunov
+and Gramian integrals, Hamiltonian system of the Riccati equation) is integrated with the
+fourth-order Magnus method: each grid interval is cut into ``substeps`` steps of length
+h, M is evaluated (from the splines) at the two Gauss-Legendre nodes of each step, and
+
+    Z(t + h) = expm(h / 2 (M1 + M2) + sqrt(3) / 12 h^2 [M2, M1]) Z(t).
+
+All exponentials are computed at once (a batch-vectorised scaling-and-squaring Pade
+exponential; ``scipy.linalg.expm`` loops over a batch in Python and is 20x slower here),
+and the spline values at the nodes come from an FFT of the samples, so the Python loops
+only multiply small matrices. The method is exact for constant M, stable for stiff
+(strongly damped) closed loops, and keeps the Hamiltonian flow symplectic.
+
+Accuracy: both the spline and the integrator are fourth order, so the error against the
+continuous A(t) scales as (w h)^4, w the highest significant harmonic of A(t). Measured
+(relative, N = 200): an 8-state Mathieu chain and a stiff 8-state pole-like system with
+the paper's weights, R(t) within 3e-9 of a substeps=8 solution; a rotating-frame system
+with harmonics up to 4 per period, monodromy within 4e-8 of its closed form (3e-9 with
+N = 400), of which the integration error alone is 1.3e-8 (substeps only reduce this
+part). Double N and compare when in doubt. The reported Riccati residual uses the
+spline derivative of R, whose own O(h^4) error (about 1e-7 above) sets its floor.
+
+Riccati equation (paper eq. 45), with S(t) = B Gamma^-1 B^T:
+
+    R_dot + A^T R + R A + G - R S R = 0,   R(t + T) = R(t),
+
+and R stabilizing: the closed loop A - B K, K = Gamma^-1 B^T R, has all Floquet
+multipliers inside the unit circle. The control law is u = -K(t) x (paper eq. 44).
+
+Two solvers (``solve_periodic_riccati``):
+
+* ``"backward"``: the Riccati equation integrated backward in time from R(T) = R_T
+  (default 0, the paper's boundary condition R(T_s) = 0), period after period, until
+  R(0) repeats. One grid step is the exact Moebius map of the Hamiltonian transition
+  Psi = [[P11, P12], [P21, P22]] (from t_{k+1} back to t_k):
+  R_k = (P21 + P22 R_{k+1}) (P11 + P12 R_{k+1})^-1, since R = Y X^-1 for the
+  Hamiltonian system d/dt [X; Y] = [[A, -S], [-G, -A^T]] [X; Y]. The iteration converges
+  linearly, by the factor rho_cl^2 per period (rho_cl the largest closed-loop multiplier
+  modulus).
+* ``"newton"``: quasi-linearisation / Newton-Kleinman (Bittanti, Laub, Willems, "The
+  Riccati Equation", p. 137). From a stabilizing periodic gain K_0, solve the periodic
+  Lyapunov equation P_dot + F^T P + P F + G + K^T Gamma K = 0, F = A - B K, for its
+  periodic solution and update K = Gamma^-1 B^T P, until P stops changing (quadratic
+  convergence). The periodic solution is P(t_k) = Z_k + Phi(T, t_k)^T P_0 Phi(T, t_k)
+  where Z is the backward sweep from P(T) = 0 and P_0 solves the discrete Lyapunov
+  equation P_0 = Psi^T P_0 Psi + Z_0, Psi = Phi(T, 0) the closed-loop monodromy. The
+  segment integrals come from Van Loan's block exponential of [[-F^T, Q], [0, F]].
+  K_0 (unless given) comes from the backward method run to a loose tolerance
+  (``warm_start_tol``), tightened by 10x until the gain is stabilizing; this works for
+  unstable open loops, which is the case of the hoop pole (SPEC §7.2).
+
+Gains between samples (inside the Newton iteration, in ``closed_loop_multipliers`` and
+in ``PeriodicRiccatiSolution.K``) are the periodic cubic spline of the sampled K_grid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.linalg import lapack, solve_discrete_lyapunov
+
+__all__ = [
+    "PeriodicRiccatiSolution",
+    "closed_loop_multipliers",
+    "controllability_gramian",
+    "controllability_rank",
+    "floquet_multipliers",
+    "monodromy",
+    "periodic_spline",
+    "solve_periodic_riccati",
+]
+
+_GAUSS_NODES = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
+_MAGNUS_C = np.sqrt(3.0) / 12.0
+_MIN_SAMPLES = 4
+# Pade [13/13] coefficients and the 1-norm bound for unit-roundoff accuracy (Higham 2005).
+_PADE13 = (
+    64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+    40840800.0, 960960.0, 16380.0, 182.0, 1.0,
+)
+_THETA13 = 5.371920351148152
+_METHODS = ("newton", "backward")
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _as_finite(x: np.ndarray, name: str, ndim: int) -> np.ndarray:
+    """Return ``x`` as a float array of dimension ``ndim``, all entries finite."""
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != ndim:
+        raise ValueError(f"{name} must have {ndim} dimensions, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains non-finite values")
+    return arr
+
+
+def _check_period(period: float) -> float:
+    """Return the period as a float; it must be finite and positive."""
+    p = float(period)
+    if not np.isfinite(p) or p <= 0.0:
+        raise ValueError(f"period must be finite and positive, got {period!r}")
+    return p
+
+
+def _check_A(A_grid: np.ndarray) -> np.ndarray:
+    """Validate A samples of shape (N, n, n)."""
+    A = _as_finite(A_grid, "A_grid", 3)
+    N, n, n2 = A.shape
+    if n != n2 or n == 0:
+        raise ValueError(f"A_grid must have shape (N, n, n), got {A.shape}")
+    if N < _MIN_SAMPLES:
+        raise ValueError(f"need at least {_MIN_SAMPLES} samples per period, got {N}")
+    return A
+
+
+def _check_AB(A_grid: np.ndarray, B_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validate A (N, n, n) and B (N, n, m) samples on the same grid."""
+    A = _check_A(A_grid)
+    B = _as_finite(B_grid, "B_grid", 3)
+    if B.shape[:2] != A.shape[:2] or B.shape[2] == 0:
+        raise ValueError(
+            f"B_grid must have shape (N, n, m) = ({A.shape[0]}, {A.shape[1]}, m), got {B.shape}"
+        )
+    return A, B
+
+
+def _check_weight(W: np.ndarray, size: int, name: str) -> np.ndarray:
+    """Validate a symmetric positive-definite weight of shape (size, size)."""
+    arr = _as_finite(W, name, 2)
+    if arr.shape != (size, size):
+        raise ValueError(f"{name} must have shape ({size}, {size}), got {arr.shape}")
+    if not np.allclose(arr, arr.T, rtol=1e-12, atol=1e-12 * np.abs(arr).max()):
+        raise ValueError(f"{name} must be symmetric")
+    try:
+        np.linalg.cholesky(arr)
+    except np.linalg.LinAlgError:
+        raise ValueError(f"{name} must be positive definite") from None
+    return 0.5 * (arr + arr.T)
+
+
+def _check_substeps(substeps: int) -> int:
+    """Validate the number of Magnus steps per grid interval."""
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    return int(substeps)
+
+
+# ------------------------------------------------------------------ grid and integrator
+
+
+def periodic_spline(samples: np.ndarray, period: float) -> CubicSpline:
+    """Periodic cubic spline through samples at t_k = k period / N (axis 0 is k).
+
+    The spline passes through the N + 1 knots t_0..t_N with sample 0 repeated at
+    t_N = period, and extrapolates periodically (any real t is accepted).
+    """
+    y = np.asarray(samples, dtype=float)
+    knots = np.linspace(0.0, period, y.shape[0] + 1)
+    return CubicSpline(knots, np.concatenate([y, y[:1]]), axis=0, bc_type="periodic")
+
+
+def _expm(M: np.ndarray) -> np.ndarray:
+    """Batched matrix exponential of M (..., d, d), vectorised over the batch.
+
+    Scaling and squaring with the [13/13] Pade approximant (Higham 2005), with one common
+    scaling for the whole batch (sized by the largest 1-norm; members much smaller than
+    the largest are over-scaled, which costs a few ulps, not stability).
+    """
+    b = _PADE13
+    norm = float(np.max(np.abs(M).sum(axis=-2)))
+    squarings = max(0, int(np.ceil(np.log2(norm / _THETA13)))) if norm > 0.0 else 0
+    X = M / 2.0**squarings
+    eye = np.eye(M.shape[-1])
+    X2 = X @ X
+    X4 = X2 @ X2
+    X6 = X4 @ X2
+    U = X @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2
+             + b[1] * eye)
+    V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * eye
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(squarings):
+        E = E @ E
+    return E
+
+
+class _Grid:
+    """Uniform sample grid of one period, its Magnus steps and spline evaluation.
+
+    The periodic cubic spline is evaluated without scipy (same spline as
+    ``periodic_spline``): on interval k with local coordinate u in [0, 1],
+    S = (1-u) y_k + u y_{k+1} + ((1-u)^3 - (1-u)) m_k + (u^3 - u) m_{k+1}, where
+    m = h^2 S'' / 6 solves the circulant system m_{k-1} + 4 m_k + m_{k+1} = y_{k+1} - 2 y_k
+    + y_{k-1}, diagonalised by the FFT.
+    """
+
+    def __init__(self, period: float, n_samples: int, substeps: int) -> None:
+        self.period = period
+        self.n_samples = n_samples
+        self.substeps = substeps
+        self.times = np.arange(n_samples) * (period / n_samples)
+        self.h = period / (n_samples * substeps)
+        cos = np.cos(2.0 * np.pi * np.arange(n_samples // 2 + 1) / n_samples)
+        self._m_multiplier = (2.0 * cos - 2.0) / (4.0 + 2.0 * cos)
+        # Local coordinates of the Gauss nodes of all sub-steps of one interval, (2 s,).
+        u = ((np.arange(substeps)[:, None] + _GAUSS_NODES[None, :]) / substeps).ravel()
+        v = 1.0 - u
+        self._node_coeffs = tuple(c[None, :, None] for c in (v, u, v**3 - v, u**3 - u))
+
+    def _curvatures(self, flat: np.ndarray) -> np.ndarray:
+        """Scaled second derivatives m = h^2 S'' / 6 at the knots, for samples (N, p)."""
+        spectrum = np.fft.rfft(flat, axis=0) * self._m_multiplier[:, None]
+        return np.fft.irfft(spectrum, n=self.n_samples, axis=0)
+
+    def at_nodes(self, samples: np.ndarray) -> np.ndarray:
+        """Periodic spline of ``samples`` (N, ...) at the Gauss nodes, shape (N s, 2, ...)."""
+        y = samples.reshape(self.n_samples, -1)
+        m = self._curvatures(y)
+        c0, c1, c2, c3 = self._node_coeffs
+        out = (c0 * y[:, None] + c1 * np.roll(y, -1, axis=0)[:, None]
+               + c2 * m[:, None] + c3 * np.roll(m, -1, axis=0)[:, None])
+        return out.reshape((self.n_samples * self.substeps, 2, *samples.shape[1:]))
+
+    def derivative_at_knots(self, samples: np.ndarray) -> np.ndarray:
+        """Time derivative of the periodic spline of ``samples`` (N, ...) at the knots t_k."""
+        y = samples.reshape(self.n_samples, -1)
+        m = self._curvatures(y)
+        dy = np.roll(y, -1, axis=0) - y - 2.0 * m - np.roll(m, -1, axis=0)
+        return (dy * (self.n_samples / self.period)).reshape(samples.shape)
+
+    def transitions(self, m_nodes: np.ndarray, backward: bool = False) -> np.ndarray:
+        """Magnus transition matrices of Z_dot = M Z over every grid interval.
+
+        ``m_nodes`` holds M at the Gauss nodes, shape (N s, 2, d, d). Returns
+        Phi(t_{k+1}, t_k) (or Phi(t_k, t_{k+1}) if ``backward``), shape (N, d, d).
+        """
+        m1, m2 = m_nodes[:, 0], m_nodes[:, 1]
+        omega = (0.5 * self.h) * (m1 + m2) + (_MAGNUS_C * self.h**2) * (m2 @ m1 - m1 @ m2)
+        d = omega.shape[-1]
+        steps = _expm(-omega if backward else omega).reshape(self.n_samples, self.substeps, d, d)
+        out = steps[:, 0]
+        for j in range(1, self.substeps):
+            out = out @ steps[:, j] if backward else steps[:, j] @ out
+        return out
+
+
+def _product(phis: np.ndarray) -> np.ndarray:
+    """Phi_{N-1} ... Phi_1 Phi_0 for forward interval transitions of shape (N, d, d)."""
+    total = phis[0]
+    for phi in phis[1:]:
+        total = phi @ total
+    return total
+
+
+def _sorted_eigvals(M: np.ndarray) -> np.ndarray:
+    """Eigenvalues of M sorted by modulus, descending."""
+    ev = np.linalg.eigvals(M)
+    return ev[np.argsort(-np.abs(ev), kind="stable")]
+
+
+def _monodromy_nodes(a_nodes: np.ndarray, grid: _Grid) -> np.ndarray:
+    """Monodromy Phi(T, 0) from the system matrix at the Gauss nodes."""
+    return _product(grid.transitions(a_nodes))
+
+
+# ---------------------------------------------------------------------- Floquet analysis
+
+
+def monodromy(A_grid: np.ndarray, period: float, *, substeps: int = 1) -> np.ndarray:
+    """State transition matrix Phi(T, 0) of x_dot = A(t) x over one period.
+
+    Args:
+        A_grid: A(t_k) at t_k = k period / N, shape (N, n, n).
+        period: the period T > 0.
+        substeps: Magnus steps per grid interval (the integration error scales as
+            substeps^-4; the spline interpolation error does not change).
+
+    Returns:
+        Phi(T, 0), shape (n, n).
+    """
+    A = _check_A(A_grid)
+    grid = _Grid(_check_period(period), A.shape[0], _check_substeps(substeps))
+    return _monodromy_nodes(grid.at_nodes(A), grid)
+
+
+def floquet_multipliers(A_grid: np.ndarray, period: float, *, substeps: int = 1) -> np.ndarray:
+    """Floquet multipliers (eigenvalues of the monodromy), sorted by modulus, descending."""
+    return _sorted_eigvals(monodromy(A_grid, period, substeps=substeps))
+
+
+def closed_loop_multipliers(
+    A_grid: np.ndarray,
+    B_grid: np.ndarray,
+    K_grid: np.ndarray,
+    period: float,
+    *,
+    substeps: int = 1,
+) -> np.ndarray:
+    """Floquet multipliers of x_dot = (A - B K) x, sorted by modulus, descending.
+
+    A, B and K (shape (N, m, n), u = -K x) are each interpolated by their periodic
+    spline and A(t) - B(t) K(t) is formed from the three splines.
+    """
+    A, B = _check_AB(A_grid, B_grid)
+    K = _as_finite(K_grid, "K_grid", 3)
+    if K.shape != (A.shape[0], B.shape[2], A.shape[1]):
+        raise ValueError(
+            f"K_grid must have shape (N, m, n) = {(A.shape[0], B.shape[2], A.shape[1])}, "
+            f"got {K.shape}"
+        )
+    grid = _Grid(_check_period(period), A.shape[0], _check_substeps(substeps))
+    return _closed_loop_multipliers_nodes(grid.at_nodes(A), grid.at_nodes(B), K, grid)
+
+
+def _closed_loop_multipliers_nodes(
+    a_nodes: np.ndarray, b_nodes: np.ndarray, K: np.ndarray, grid: _Grid
+) -> np.ndarray:
+    """Closed-loop multipliers with A, B given at the nodes and K sampled on the grid."""
+    f_nodes = a_nodes - b_nodes @ grid.at_nodes(K)
+    return _sorted_eigvals(_monodromy_nodes(f_nodes, grid))
+
+
+# ----------------------------------------------------------------------- controllability
+
+
+def controllability_gramian(
+    A_grid: np.ndarray, B_grid: np.ndarray, period: float, *, substeps: int = 1
+) -> np.ndarray:
+    """Controllability Gramian over one period, W = int_0^T Phi(T,s) B B^T Phi(T,s)^T ds.
+
+    Each interval contributes Phi_k W Phi_k^T + V_k, with Phi_k and V_k from the Van
+    Loan block exponential of [[A, B B^T], [0, -A^T]] (V_k = E12 E11^T).
+
+    Returns:
+        W, symmetric positive semi-definite, shape (n, n).
+    """
+    A, B = _check_AB(A_grid, B_grid)
+    n = A.shape[1]
+    grid = _Grid(_check_period(period), A.shape[0], _check_substeps(substeps))
+    a_nodes = grid.at_nodes(A)
+    b_nodes = grid.at_nodes(B)
+    m_nodes = np.zeros((*a_nodes.shape[:2], 2 * n, 2 * n))
+    m_nodes[..., :n, :n] = a_nodes
+    m_nodes[..., :n, n:] = b_nodes @ np.swapaxes(b_nodes, -1, -2)
+    m_nodes[..., n:, n:] = -np.swapaxes(a_nodes, -1, -2)
+    E = grid.transitions(m_nodes)
+    phis = E[:, :n, :n]
+    vs = E[:, :n, n:] @ np.swapaxes(phis, -1, -2)
+    W = np.zeros((n, n))
+    for phi, v in zip(phis, vs, strict=True):
+        W = phi @ W @ phi.T + v
+    return 0.5 * (W + W.T)
+
+
+def controllability_rank(
+    A_grid: np.ndarray,
+    B_grid: np.ndarray,
+    period: float,
+    rtol: float = 1e-9,
+    *,
+    substeps: int = 1,
+) -> tuple[int, np.ndarray]:
+    """Rank of the one-period controllability Gramian and its singular values.
+
+    The rank counts singular values above ``rtol`` times the largest one (0 if W = 0).
+    A periodic system is controllable iff the Gramian over one period is nonsingular.
+
+    Returns:
+        (rank, singular values in descending order).
+    """
+    if not np.isfinite(rtol) or rtol <= 0.0:
+        raise ValueError(f"rtol must be finite and positive, got {rtol!r}")
+    sv = np.linalg.svd(controllability_gramian(A_grid, B_grid, period, substeps=substeps),
+                       compute_uv=False)
+    rank = int(np.count_nonzero(sv > rtol * sv[0])) if sv[0] > 0.0 else 0
+    return rank, sv
+
+
+# ------------------------------------------------------------------------------ Riccati
+
+
+@dataclass(frozen=True)
+class PeriodicRiccatiSolution:
+    """Periodic stabilizing solution of R_dot + A^T R + R A + G - R B Gamma^-1 B^T R = 0.
+
+    Attributes:
+        times: grid times t_k = k period / N, shape (N,).
+        period: the period T.
+        R_grid: R(t_k), symmetric, shape (N, n, n).
+        K_grid: gains K(t_k) = Gamma^-1 B(t_k)^T R(t_k), shape (N, m, n); u = -K x.
+        method: "newton" or "backward".
+        iterations: Newton iterations, or backward periods integrated.
+        periodicity_residual: ||R(0) - R(T)||_F / ||R(0)||_F of the last period.
+        riccati_residual: max over the grid of ||R_dot + A^T R + R A + G - R S R||_F
+            / ||G||_F, with R_dot from the derivative of the periodic spline of R.
+        closed_loop_multipliers: Floquet multipliers of A - B K (modulus descending).
+        open_loop_multipliers: Floquet multipliers of A (modulus descending).
+        warm_start_periods: backward periods used to get the Newton initial gain
+            (0 for the backward method or a user-supplied K0_grid).
+        update_history: per-iteration relative change of R(0) (backward) or of the
+            Newton iterate max_k ||P_new - P_old||_F / max_k ||P_new||_F (inf when
+            there is no previous iterate).
+    """
+
+    times: np.ndarray
+    period: float
+    R_grid: np.ndarray
+    K_grid: np.ndarray
+    method: str
+    iterations: int
+    periodicity_residual: float
+    riccati_residual: float
+    closed_loop_multipliers: np.ndarray
+    open_loop_multipliers: np.ndarray
+    warm_start_periods: int = 0
+    update_history: tuple[float, ...] = ()
+
+    @cached_property
+    def _R_spline(self) -> CubicSpline:
+        """Periodic spline of R_grid (built on first use)."""
+        return periodic_spline(self.R_grid, self.period)
+
+    @cached_property
+    def _K_spline(self) -> CubicSpline:
+        """Periodic spline of K_grid (built on first use)."""
+        return periodic_spline(self.K_grid, self.period)
+
+    def R(self, t: float | np.ndarray) -> np.ndarray:
+        """R(t) from the periodic cubic spline, t wrapped modulo the period."""
+        return self._R_spline(np.mod(t, self.period))
+
+    def K(self, t: float | np.ndarray) -> np.ndarray:
+        """Gain K(t) (u = -K x) from the periodic cubic spline, t wrapped modulo the period."""
+        return self._K_spline(np.mod(t, self.period))
+
+    def K_at_phase(self, phase: float | np.ndarray) -> np.ndarray:
+        """Gain at phase t / period in [0, 1) (other values are wrapped modulo 1)."""
+        return self.K(np.asarray(phase) * self.period)
+
+    @property
+    def is_stabilizing(self) -> bool:
+        """True if all closed-loop multipliers are strictly inside the unit circle."""
+        return bool(np.max(np.abs(self.closed_loop_multipliers)) < 1.0)
+
+
+def _riccati_residual(
+    R: np.ndarray, A: np.ndarray, S: np.ndarray, G: np.ndarray, grid: _Grid
+) -> float:
+    """Max over the grid of the Riccati residual norm relative to ||G||_F."""
+    R_dot = grid.derivative_at_knots(R)
+    RA = R @ A
+    res = R_dot + np.swapaxes(RA, -1, -2) + RA + G - R @ S @ R
+    return float(np.max(np.linalg.norm(res, axis=(1, 2))) / np.linalg.norm(G))
+
+
+class _Problem:
+    """A periodic LQR problem prepared for the solvers (system at the Magnus nodes)."""
+
+    def __init__(
+        self, A: np.ndarray, B: np.ndarray, G: np.ndarray, Gamma: np.ndarray, grid: _Grid
+    ) -> None:
+        self.A, self.B, self.G, self.Gamma, self.grid = A, B, G, Gamma, grid
+        self.Gamma_inv = np.linalg.inv(Gamma)
+        self.gib_grid = self.Gamma_inv @ np.swapaxes(B, -1, -2)  # Gamma^-1 B^T at t_k
+        self.a_nodes, self.b_nodes = grid.at_nodes(A), grid.at_nodes(B)
+
+    def gain(self, R_grid: np.ndarray) -> np.ndarray:
+        """K = Gamma^-1 B^T R on the grid, shape (N, m, n)."""
+        return self.gib_grid @ R_grid
+
+    def rho(self, K_grid: np.ndarray) -> float:
+        """Largest closed-loop multiplier modulus for the gain K_grid."""
+        mult = _closed_loop_multipliers_nodes(self.a_nodes, self.b_nodes, K_grid, self.grid)
+        return float(np.abs(mult[0]))
+
+    def hamiltonian_transitions(self) -> np.ndarray:
+        """Backward transitions Phi_H(t_k, t_{k+1}) of H = [[A, -S], [-G, -A^T]]."""
+        a, b = self.a_nodes, self.b_nodes
+        n = a.shape[-1]
+        h_nodes = np.zeros((*a.shape[:2], 2 * n, 2 * n))
+        h_nodes[..., :n, :n] = a
+        h_nodes[..., :n, n:] = -(b @ self.Gamma_inv @ np.swapaxes(b, -1, -2))
+        h_nodes[..., n:, :n] = -self.G
+        h_nodes[..., n:, n:] = -np.swapaxes(a, -1, -2)
+        return self.grid.transitions(h_nodes, backward=True)
+
+    def riccati_residual(self, R: np.ndarray) -> float:
+        """Max over the grid of ||R_dot + A^T R + R A + G - R S R||_F / ||G||_F."""
+        RA = R @ self.A
+        RB = R @ self.B
+        res = (self.grid.derivative_at_knots(R) + np.swapaxes(RA, -1, -2) + RA + self.G
+               - RB @ self.gib_grid @ R)
+        return float(np.max(np.linalg.norm(res, axis=(1, 2))) / np.linalg.norm(self.G))
+
+
+def _backward_sweeps(
+    psi: np.ndarray,
+    R_start: np.ndarray,
+    tol: float,
+    max_periods: int,
+) -> tuple[np.ndarray, int, tuple[float, ...]]:
+    """Integrate the Riccati equation backward, period after period, until R(0) repeats.
+
+    ``psi`` holds the backward Hamiltonian transitions Phi_H(t_k, t_{k+1}), shape
+    (N, 2n, 2n); one step is the Moebius map R_k = (P21 + P22 R) (P11 + P12 R)^-1.
+    Returns the last period's R_grid, the number of periods and the history of relative
+    changes of R(0).
+    """
+    N, two_n, _ = psi.shape
+    n = two_n // 2
+    # With XY = [P11; P21] + [P12; P22] R = [den; num], R_k^T solves den^T X = num^T.
+    left_T = np.ascontiguousarray(np.swapaxes(psi[:, :, :n], -1, -2))
+    right_T = np.ascontiguousarray(np.swapaxes(psi[:, :, n:], -1, -2))
+    R_grid = np.empty((N, n, n))
+    R = R_start  # R holds R_k^T below, which keeps R @ right_T = (P_right R_k)^T exact
+    history: list[float] = []
+    for period_count in range(1, max_periods + 1):
+        R_end = R
+        with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
+            for k in range(N - 1, -1, -1):
+                XY_T = left_T[k] + R @ right_T[k]  # (n, 2n) = [den^T, num^T]
+                _, _, R, info = lapack.dgesv(XY_T[:, :n], XY_T[:, n:])
+                if info != 0:
+                    raise RuntimeError("backward Riccati integration hit a singular step")
+                R_grid[k] = R
+            size = np.linalg.norm(R)
+            change = float(np.linalg.norm(R - R_end) / max(size, np.finfo(float).tiny))
+        if not np.isfinite(size * change):
+            raise RuntimeError("backward Riccati integration diverged (not stabilizable?)")
+        history.append(change)
+        if change < tol:
+            return 0.5 * (R_grid + np.swapaxes(R_grid, -1, -2)), period_count, tuple(history)
+    raise RuntimeError(
+        f"backward Riccati integration did not converge in {max_periods} periods "
+        f"(last relative change {history[-1]:.3e}); is (A, B) stabilizable?"
+    )
+
+
+def _periodic_lyapunov(
+    f_nodes: np.ndarray, q_nodes: np.ndarray, grid: _Grid
+) -> tuple[np.ndarray, float]:
+    """Periodic solution of P_dot + F^T P + P F + Q = 0 on the grid.
+
+    Returns P_grid (N, n, n) and the periodicity residual ||P(0) - P(T)||_F / ||P(0)||_F.
+    Raises RuntimeError if x_dot = F x is not asymptotically stable.
+    """
+    n = f_nodes.shape[-1]
+    m_nodes = np.zeros((*f_nodes.shape[:2], 2 * n, 2 * n))
+    m_nodes[..., :n, :n] = -np.swapaxes(f_nodes, -1, -2)
+    m_nodes[..., :n, n:] = q_nodes
+    m_nodes[..., n:, n:] = f_nodes
+    E = grid.transitions(m_nodes)
+    phis = E[:, n:, n:]  # Phi(t_{k+1}, t_k)
+    vs = np.swapaxes(phis, -1, -2) @ E[:, :n, n:]  # int Phi(s, t_k)^T Q Phi(s, t_k) ds
+    N = grid.n_samples
+    Z = np.empty((N, n, n))  # backward sweep from P(T) = 0
+    to_end = np.empty((N, n, n))  # Phi(T, t_k)
+    z, t_end = np.zeros((n, n)), np.eye(n)
+    for k in range(N - 1, -1, -1):
+        z = phis[k].T @ z @ phis[k] + vs[k]
+        t_end = t_end @ phis[k]
+        Z[k], to_end[k] = z, t_end
+    rho = float(np.max(np.abs(np.linalg.eigvals(t_end))))
+    if rho >= 1.0:
+        raise RuntimeError(f"Newton iterate lost stability (closed-loop rho = {rho:.4g})")
+    P0 = solve_discrete_lyapunov(t_end.T, Z[0])
+    P = Z + np.swapaxes(to_end, -1, -2) @ P0 @ to_end
+    P = 0.5 * (P + np.swapaxes(P, -1, -2))
+    return P, float(np.linalg.norm(P[0] - P0) / np.linalg.norm(P[0]))
+
+
+def _warm_start(
+    prob: _Problem, R_T: np.ndarray, warm_tol: float, tol: float, max_periods: int
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Stabilizing initial gain for Newton from backward periods.
+
+    Runs the backward method to ``warm_tol`` and, while the gain is not stabilizing,
+    continues with a 10x tighter tolerance (down to ``tol``). Returns the gain, the
+    backward R_grid and the number of periods.
+    """
+    psi = prob.hamiltonian_transitions()
+    warm = max(warm_tol, tol)
+    try:
+        R, periods, _ = _backward_sweeps(psi, R_T, warm, max_periods)
+        K = prob.gain(R)
+        while prob.rho(K) >= 1.0:
+            if warm <= tol or periods >= max_periods:
+                raise RuntimeError("no stabilizing gain found")
+            warm = max(warm / 10.0, tol)
+            R, more, _ = _backward_sweeps(psi, R[0], warm, max_periods - periods)
+            periods += more
+            K = prob.gain(R)
+    except RuntimeError as exc:
+        raise RuntimeError(f"Newton warm start failed: {exc}") from exc
+    return K, R, periods
+
+
+def _newton(
+    prob: _Problem, K: np.ndarray, P_prev: np.ndarray | None, tol: float, max_iter: int
+) -> tuple[np.ndarray, int, float, tuple[float, ...]]:
+    """Newton-Kleinman iteration from the stabilizing gain K (N, m, n).
+
+    Returns P_grid, the number of iterations, the periodicity residual of the last
+    Lyapunov solution and the history of relative updates.
+    """
+    grid = prob.grid
+    history: list[float] = []
+    for iteration in range(1, max_iter + 1):
+        k_nodes = grid.at_nodes(K)
+        f_nodes = prob.a_nodes - prob.b_nodes @ k_nodes
+        q_nodes = prob.G + np.swapaxes(k_nodes, -1, -2) @ prob.Gamma @ k_nodes
+        P, periodicity = _periodic_lyapunov(f_nodes, q_nodes, grid)
+        K = prob.gain(P)
+        change = np.inf
+        if P_prev is not None:
+            change = float(np.max(np.linalg.norm(P - P_prev, axis=(1, 2)))
+                           / np.max(np.linalg.norm(P, axis=(1, 2))))
+        history.append(change)
+        if change < tol:
+            return P, iteration, periodicity, tuple(history)
+        P_prev = P
+    raise RuntimeError(
+        f"Newton iteration did not converge in {max_iter} iterations "
+        f"(last relative update {history[-1]:.3e})"
+    )
+
+
+def solve_periodic_riccati(
+    A_grid: np.ndarray,
+    B_grid: np.ndarray,
+    G: np.ndarray,
+    Gamma: np.ndarray,
+    period: float,
+    method: str = "newton",
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+    max_periods: int = 5000,
+    R_T: np.ndarray | None = None,
+    K0_grid: np.ndarray | None = None,
+    warm_start_tol: float = 1e-3,
+    substeps: int = 1,
+) -> PeriodicRiccatiSolution:
+    """Periodic stabilizing solution of the periodic Riccati equation (paper eq. 45).
+
+    Args:
+        A_grid: A(t_k), shape (N, n, n), t_k = k period / N.
+        B_grid: B(t_k), shape (N, n, m).
+        G: state weight, symmetric positive definite (n, n).
+        Gamma: input weight, symmetric positive definite (m, m).
+        period: the period T > 0.
+        method: "newton" (Newton-Kleinman, default) or "backward".
+        tol: stopping tolerance on the relative change of R(0) per period (backward) or
+            of the Newton iterate.
+        max_iter: maximum Newton iterations.
+        max_periods: maximum backward periods (also bounds the Newton warm start).
+        R_T: terminal value of the backward integration (also of the Newton warm
+            start), symmetric positive semi-definite (default zeros, the paper's
+            R(T_s) = 0).
+        K0_grid: stabilizing initial gain for Newton, shape (N, m, n). If None, the
+            backward method is run to ``warm_start_tol`` (tightened until stabilizing).
+        warm_start_tol: tolerance of the backward warm start of Newton.
+        substeps: Magnus steps per grid interval.
+
+    Returns:
+        A ``PeriodicRiccatiSolution``.
+
+    Raises:
+        ValueError: bad shapes, non-finite data, weights not symmetric positive
+            definite, unknown method, bad options or a non-stabilizing K0_grid.
+        RuntimeError: no convergence (typically (A, B) not stabilizable).
+    """
+    A, B = _check_AB(A_grid, B_grid)
+    N, n, m = B.shape
+    T = _check_period(period)
+    G = _check_weight(G, n, "G")
+    Gamma = _check_weight(Gamma, m, "Gamma")
+    if method not in _METHODS:
+        raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
+    for name, value in (("tol", tol), ("warm_start_tol", warm_start_tol)):
+        if not np.isfinite(value) or value <= 0.0:
+            raise ValueError(f"{name} must be finite and positive, got {value!r}")
+    for name, value in (("max_iter", max_iter), ("max_periods", max_periods)):
+        if int(value) != value or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if R_T is None:
+        R_T = np.zeros((n, n))
+    else:
+        R_T = _as_finite(R_T, "R_T", 2)
+        if R_T.shape != (n, n) or not np.allclose(R_T, R_T.T, rtol=1e-12, atol=1e-12):
+            raise ValueError(f"R_T must be symmetric of shape ({n}, {n})")
+        if np.linalg.eigvalsh(R_T)[0] < -1e-12 * max(1.0, np.abs(R_T).max()):
+            raise ValueError("R_T must be positive semi-definite")
+    if K0_grid is not None:
+        K0_grid = _as_finite(K0_grid, "K0_grid", 3)
+        if K0_grid.shape != (N, m, n):
+            raise ValueError(f"K0_grid must have shape {(N, m, n)}, got {K0_grid.shape}")
+    prob = _Problem(A, B, G, Gamma, _Grid(T, N, _check_substeps(substeps)))
+
+    warm_periods = 0
+    if method == "backward":
+        R, iterations, history = _backward_sweeps(
+            prob.hamiltonian_transitions(), R_T, tol, max_periods
+        )
+        periodicity = history[-1]
+    else:
+        if K0_grid is None:
+            K0_grid, R_warm, warm_periods = _warm_start(prob, R_T, warm_start_tol, tol,
+                                                        max_periods)
+        elif prob.rho(K0_grid) >= 1.0:
+            raise ValueError("K0_grid is not stabilizing")
+        else:
+            R_warm = None
+        R, iterations, periodicity, history = _newton(prob, K0_grid, R_warm, tol, max_iter)
+    K_grid = prob.gain(R)
+    return PeriodicRiccatiSolution(
+        times=prob.grid.times,
+        period=T,
+        R_grid=R,
+        K_grid=K_grid,
+        method=method,
+        iterations=iterations,
+        periodicity_residual=periodicity,
+        riccati_residual=prob.riccati_residual(R),
+        closed_loop_multipliers=_closed_loop_multipliers_nodes(
+            prob.a_nodes, prob.b_nodes, K_grid, prob.grid
+        ),
+        open_loop_multipliers=_sorted_eigvals(_monodromy_nodes(prob.a_nodes, prob.grid)),
+        warm_start_periods=warm_periods,
+        update_history=history,
+    )

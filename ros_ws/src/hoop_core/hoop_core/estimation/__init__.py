@@ -1,0 +1,1 @@
+"""Hoop state estimation: what the controller believes between and from measurements."""

@@ -1,0 +1,151 @@
+"""`hoop-offline`: the paper's §IV simulation without ROS (SPEC §4), figure by figure.
+
+Writes into a run folder: timeseries.npz, summary.json, config.json and the PNG figures
+matching the paper's Figs. 2-7.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from hoop_core.closed_loop import LoopTiming, run_closed_loop
+from hoop_core.control.controller import (
+    CONTROLLER_VARIANTS,
+    ControllerConfig,
+    HoopController,
+    paper_gamma_dot_d,
+)
+from hoop_core.control.pole_lqr import GAIN_SCHEDULES
+from hoop_core.control.zero_dynamics import ZERO_DYNAMICS_VARIANTS
+from hoop_core.model import HoopPoleModel
+from hoop_core.params import POLE_DOFS, Params
+from hoop_core.report.metrics import jsonable, summarize
+from hoop_core.scenario import initial_state, parse_assignments
+from hoop_core.timeseries import save_timeseries
+
+
+def _saturation(text: str) -> float | str:
+    """A delta [m], or the string "none" for the unsaturated law as printed."""
+    return "none" if text.lower() == "none" else float(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface (documented in the README)."""
+    parser = argparse.ArgumentParser(
+        prog="hoop-offline", description=__doc__,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--duration", type=float, default=30.0, help="simulated time [s]")
+    parser.add_argument("--init", nargs="*", default=[], metavar="NAME=VALUE",
+                        help="initial values by coordinate name (gamma psi z_o theta phi "
+                             "gamma_dot psi_dot x y alpha1 alpha2 and their _dot)")
+    parser.add_argument("--controller", choices=CONTROLLER_VARIANTS, default="default",
+                        help="paper: the law as printed; default: the working law (SPEC §7)")
+    parser.add_argument("--no-nullspace", action="store_true",
+                        help="plain NPFL: u_q = 0 (the pole is not stabilized)")
+    parser.add_argument("--pole-dofs", choices=sorted(POLE_DOFS), default="xy_rxry")
+    parser.add_argument("--gamma-dot-d", type=float, default=None,
+                        help="desired hoop rate [rad/s] (default 4 pi r_p / l_h)")
+    parser.add_argument("--z-od", type=float, default=0.3, help="desired hoop height [m]")
+    parser.add_argument("--k-eta1", type=float, help="gain k_eta1 of (22) [1/s]")
+    parser.add_argument("--k-eta2", type=float, help="gain k_eta2 of (22) [1/s]")
+    parser.add_argument("--k-xi", type=float, nargs=3, metavar=("K1", "K2", "K3"),
+                        help="gains k_xi of (19)")
+    parser.add_argument("--xi1-saturation", type=_saturation, metavar="DELTA|none",
+                        help="delta [m] of the saturated xi_1 in f_psi, or none (as printed)")
+    parser.add_argument("--lqr-model", choices=ZERO_DYNAMICS_VARIANTS,
+                        help="zero dynamics the LQR is designed on")
+    parser.add_argument("--gamma-scale", type=float, help="factor on Gamma of (44)-(45)")
+    parser.add_argument("--schedule", choices=GAIN_SCHEDULES,
+                        help="look the LQR gain up by measured theta or by time")
+    parser.add_argument("--control-period", type=float, default=0.005, help="T [s]")
+    parser.add_argument("--vision-period", type=float, default=0.02, help="T_v [s]")
+    parser.add_argument("--plant-dt", type=float, default=1e-3, help="RK4 step [s]")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="run folder (default runs/offline-<date>-<time>)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    return parser
+
+
+def config_from_args(args: argparse.Namespace, params: Params) -> ControllerConfig:
+    """The controller configuration: the preset, then the individual overrides."""
+    gamma_dot_d = args.gamma_dot_d or paper_gamma_dot_d(params.r_p, params.l_h)
+    config = ControllerConfig.preset(args.controller, gamma_dot_d, args.z_od)
+    bs = {name: value for name, value in (("k_eta1", args.k_eta1), ("k_eta2", args.k_eta2))
+          if value is not None}
+    if args.k_xi is not None:
+        bs["k_xi"] = tuple(args.k_xi)
+    if args.xi1_saturation is not None:
+        bs["xi1_saturation"] = None if args.xi1_saturation == "none" else args.xi1_saturation
+    lqr = {name: value for name, value in (("zero_dynamics", args.lqr_model),
+                                           ("gamma_scale", args.gamma_scale),
+                                           ("schedule", args.schedule)) if value is not None}
+    config = config.with_backstepping(**bs).with_lqr(**lqr)
+    return dataclasses.replace(config, nullspace=not args.no_nullspace)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the offline reproduction; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        params = Params.paper()
+        model = HoopPoleModel(params, args.pole_dofs)
+        config = config_from_args(args, params)
+        timing = LoopTiming(args.control_period, args.vision_period, args.plant_dt)
+        q0, nu0 = initial_state(model, parse_assignments(args.init))
+        if not (math.isfinite(args.duration) and args.duration > 0.0):
+            raise ValueError(f"--duration must be positive, got {args.duration}")
+    except ValueError as error:
+        print(f"hoop-offline: error: {error}", file=sys.stderr)
+        return 2
+    out = args.out or Path("runs") / time.strftime("offline-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    log = (lambda *_: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    started = time.perf_counter()
+    controller = HoopController(model, config)
+    if controller.stabilizer is not None:
+        solution = controller.stabilizer.solution
+        log(f"periodic Riccati ({solution.method}): {time.perf_counter() - started:.2f} s, "
+            f"closed-loop |multiplier| max {abs(solution.closed_loop_multipliers[0]):.3f}")
+
+    def progress(t: float) -> None:
+        elapsed = time.perf_counter() - started
+        log(f"  t = {t:6.2f} / {args.duration:.2f} s   real-time factor {t / elapsed:5.1f}")
+
+    run = run_closed_loop(model, controller, q0, nu0, args.duration, timing,
+                          progress=None if args.quiet else progress)
+    wall = float(run.extra["wall_time"])
+    summary = summarize(run, params, args.pole_dofs, config.backstepping.gamma_dot_d,
+                        config.backstepping.z_od, realtime_factor=run.t[-1] / wall)
+    summary["controller"] = config.variant
+    summary["nullspace"] = config.nullspace
+    save_timeseries(out / "timeseries.npz", run, args.pole_dofs)
+    (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
+    (out / "config.json").write_text(json.dumps(
+        {"params": dataclasses.asdict(params), "controller": dataclasses.asdict(config),
+         "timing": dataclasses.asdict(timing), "pole_dofs": args.pole_dofs,
+         "initial_q": q0.tolist(), "initial_nu": nu0.tolist(), "duration": args.duration},
+        indent=2) + "\n")
+    if not args.no_figures:
+        from hoop_core.report.figures import write_figures
+
+        write_figures([(config.variant, run)], params, args.pole_dofs,
+                      config.backstepping.gamma_dot_d, config.backstepping.z_od, out)
+    print(f"run folder: {out}")
+    print(f"stop reason: {run.stop_reason}")
+    for key in ("gamma_dot_err_max", "z_o_err_max", "psi_abs_max", "phi_abs_max",
+                "theta_dot_min", "pole_xy_abs_max", "pole_alpha_abs_max", "pole_drift_rate",
+                "pole_amplitude_growth", "realtime_factor"):
+        print(f"  {key:24s} {summary[key]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Run metrics (summary.json) and the paper's figures, from any run's time series."""
