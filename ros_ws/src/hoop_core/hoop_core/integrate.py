@@ -16,18 +16,28 @@ from hoop_core.model import HoopPoleModel, check_vector
 COMPLETED = "completed"
 
 
+def _rk4(model: HoopPoleModel, y: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """One classical Runge-Kutta step of the stacked state y = [q; nu]."""
+    f = model.rhs
+    h = 0.5 * dt
+    k1 = f(y, u)
+    k2 = f(y + h * k1, u)
+    k3 = f(y + h * k2, u)
+    k4 = f(y + dt * k3, u)
+    k2 += k3
+    k2 *= 2.0
+    k2 += k1
+    k2 += k4
+    k2 *= dt / 6.0
+    return y + k2
+
+
 def rk4_step(
     model: HoopPoleModel, q: np.ndarray, nu: np.ndarray, u: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """One classical Runge-Kutta step of length dt [s] with u held constant."""
-    f = model.state_derivative
-    k1q, k1v = f(q, nu, u)
-    h = 0.5 * dt
-    k2q, k2v = f(q + h * k1q, nu + h * k1v, u)
-    k3q, k3v = f(q + h * k2q, nu + h * k2v, u)
-    k4q, k4v = f(q + dt * k3q, nu + dt * k3v, u)
-    w = dt / 6.0
-    return q + w * (k1q + 2.0 * (k2q + k3q) + k4q), nu + w * (k1v + 2.0 * (k2v + k3v) + k4v)
+    y = _rk4(model, np.concatenate([q, nu]), u, dt)
+    return y[: model.nq], y[model.nq :]
 
 
 def rk4_advance(
@@ -45,15 +55,19 @@ def rk4_advance(
     """
     steps = max(1, round(duration / dt))
     h = duration / steps
+    nq = model.nq
+    y = np.concatenate([q, nu])
     for _ in range(steps):
-        q_next, nu_next = rk4_step(model, q, nu, u, h)
-        violation = model.domain_violation(q_next)
-        if violation is None and not np.all(np.isfinite(nu_next)):
+        y_next = _rk4(model, y, u, h)
+        violation = model.domain_violation(y_next[:nq])
+        if violation is None and not np.isfinite(y_next[nq:]).all():
             violation = "non-finite velocity"
         if violation is not None:
-            return q, nu, violation
-        q, nu = q_next, nu_next
-    return q, nu, None
+            break
+        y = y_next
+    else:
+        violation = None
+    return y[:nq], y[nq:], violation
 
 
 @dataclass

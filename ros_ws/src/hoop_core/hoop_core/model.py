@@ -136,6 +136,7 @@ class HoopPoleModel:
         m = self.m
         # Pinocchio's coordinate order as indices into q (SPEC order).
         self._pin_from_q = np.array([*range(5, 5 + m), 3, 2, 4, 1, 0])
+        self._q_from_pin = np.argsort(self._pin_from_q)
         self._hoop_joint = self.pin_model.getJointId("gamma")
         self._phi_joint = self.pin_model.getJointId("phi")
         self._pole_joint = self._hoop_joint - 5
@@ -153,98 +154,96 @@ class HoopPoleModel:
         return check_vector(q, self.nq, "q"), check_vector(nu, self.nv, "nu")
 
     # ---- constraint map (3)-(5) --------------------------------------------------
-    def _constraint_column(self, q: np.ndarray) -> tuple[float, float, float]:
-        """Rates of (theta, z_o, phi) per unit gamma_dot, paper (3)-(5)."""
-        return rolling_rates(q[1], q[4], self.params.l_h, self.params.r_p)
-
-    def _S_pin(self, q: np.ndarray) -> np.ndarray:
-        theta_rate, z_o_rate, phi_rate = self._constraint_column(q)
-        m = self.m
+    def _constraint(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """S(q) (Pinocchio rows, nu columns) with qdot = S nu, and the drift S_dot nu."""
+        m, l_h = self.m, self.params.l_h
+        psi, phi, gamma_dot = q[1], q[4], nu[0]
+        theta_rate, z_o_rate, phi_rate = rolling_rates(psi, phi, l_h, self.params.r_p)
         S = self._S
         S[m + _PIN_THETA, 0] = theta_rate
         S[m + _PIN_Z_O, 0] = z_o_rate
         S[m + _PIN_PHI, 0] = phi_rate
-        return S
-
-    def _S_dot_nu_pin(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
-        """S_dot nu in Pinocchio order: the constraint drift of (3)-(5)."""
-        l_h, m = self.params.l_h, self.m
-        phi, psi = q[4], q[1]
-        gamma_dot, psi_dot = nu[0], nu[1]
-        phi_dot = -math.sin(psi) * gamma_dot
+        phi_dot = phi_rate * gamma_dot
         drift = np.zeros(5 + m)
         drift[m + _PIN_THETA] = -self._theta_rate * math.sin(phi) * phi_dot * gamma_dot
         drift[m + _PIN_Z_O] = -l_h * math.cos(phi) * phi_dot * gamma_dot
-        drift[m + _PIN_PHI] = -math.cos(psi) * psi_dot * gamma_dot
-        return drift
+        drift[m + _PIN_PHI] = -math.cos(psi) * nu[1] * gamma_dot
+        return S, drift
 
     def qdot(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
         """All coordinate rates [gamma, psi, z_o, theta, phi, q_p]_dot from nu, (3)-(5)."""
         q, nu = self.check_state(q, nu)
-        return self._qdot(q, nu)
-
-    def _qdot(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
-        theta_rate, z_o_rate, phi_rate = self._constraint_column(q)
-        gamma_dot = nu[0]
-        rates = np.empty(self.nq)
-        rates[0] = gamma_dot
-        rates[1] = nu[1]
-        rates[2] = z_o_rate * gamma_dot
-        rates[3] = theta_rate * gamma_dot
-        rates[4] = phi_rate * gamma_dot
-        rates[5:] = nu[2:]
-        return rates
+        S, _ = self._constraint(q, nu)
+        return (S @ nu)[self._q_from_pin]
 
     # ---- dynamics (1)-(2) -----------------------------------------------------------
-    def _reduced(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(S^T M S, S^T (M S_dot nu + nle)) in nu order."""
+    def _reduced(
+        self, q: np.ndarray, S: np.ndarray, v_pin: np.ndarray, drift: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(S^T M S, S^T (M S_dot nu + nle)) in nu order, with v_pin = S nu."""
         q_pin = q[self._pin_from_q]
-        S = self._S_pin(q)
-        v_pin = S @ nu
-        tau = pin.rnea(self.pin_model, self.pin_data, q_pin, v_pin, self._S_dot_nu_pin(q, nu))
+        tau = pin.rnea(self.pin_model, self.pin_data, q_pin, v_pin, drift)
         M = pin.crba(self.pin_model, self.pin_data, q_pin)
         return S.T @ M @ S, S.T @ tau
 
+    def _reduced_at(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        S, drift = self._constraint(q, nu)
+        return self._reduced(q, S, S @ nu, drift)
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Reduced mass matrix [[M_h, T_h], [T_h^T, M_p]] ((2+m) x (2+m)) [SI]."""
-        q, _ = self.check_state(q, np.zeros(self.nv))
-        M_red, _ = self._reduced(q, np.zeros(self.nv))
-        return M_red
+        q, nu = self.check_state(q, np.zeros(self.nv))
+        return self._reduced_at(q, nu)[0]
 
     def terms(
         self, q: np.ndarray, nu: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(M_h, c_h, T_h, M_p, c_p) of the paper's (1)-(2) at (q, nu)."""
         q, nu = self.check_state(q, nu)
-        M_red, h = self._reduced(q, nu)
+        M_red, h = self._reduced_at(q, nu)
         return M_red[:2, :2], h[:2], M_red[:2, 2:], M_red[2:, 2:], h[2:]
 
     def forward_dynamics(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> np.ndarray:
         """nu_dot = [gamma_dd, psi_dd, qp_dd] under the pole input u [N, N m]."""
         q, nu = self.check_state(q, nu)
-        return self._forward_dynamics(q, nu, check_vector(u, self.m, "u"))
+        u = check_vector(u, self.m, "u")
+        return self._solve(*self._reduced_at(q, nu), u, q)
 
-    def _forward_dynamics(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> np.ndarray:
-        M_red, h = self._reduced(q, nu)
-        rhs = -h
-        rhs[2:] += u
-        _, nu_dot, info = lapack.dposv(M_red, rhs)  # M_red is symmetric positive definite
+    @staticmethod
+    def _solve(M_red: np.ndarray, h: np.ndarray, u: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """nu_dot from M_red nu_dot = [0; u] - h."""
+        np.negative(h, out=h)
+        h[2:] += u
+        _, nu_dot, info = lapack.dposv(M_red, h)  # M_red is symmetric positive definite
         if info != 0:
             raise np.linalg.LinAlgError(f"reduced mass matrix not positive definite at q = {q}")
         return nu_dot
 
+    def rhs(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """d/dt [q; nu] for the stacked state y = [q; nu] (integrators' fast path; inputs
+        are not validated)."""
+        nq = self.nq
+        q, nu = y[:nq], y[nq:]
+        S, drift = self._constraint(q, nu)
+        v_pin = S @ nu
+        out = np.empty(nq + self.nv)
+        out[:nq] = v_pin[self._q_from_pin]
+        out[nq:] = self._solve(*self._reduced(q, S, v_pin, drift), u, q)
+        return out
+
     def state_derivative(
         self, q: np.ndarray, nu: np.ndarray, u: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(q_dot, nu_dot) for an integrator; inputs assumed already validated."""
-        return self._qdot(q, nu), self._forward_dynamics(q, nu, u)
+        """(q_dot, nu_dot); inputs assumed already validated."""
+        ydot = self.rhs(np.concatenate([q, nu]), u)
+        return ydot[: self.nq], ydot[self.nq :]
 
     # ---- energy, poses, contact wrench -----------------------------------------
     def energy(self, q: np.ndarray, nu: np.ndarray) -> float:
         """Total mechanical energy of hoop and pole [J] (potential zero at world z = 0)."""
         q, nu = self.check_state(q, nu)
         q_pin = q[self._pin_from_q]
-        v_pin = self._S_pin(q) @ nu
+        v_pin = self._constraint(q, nu)[0] @ nu
         kinetic = pin.computeKineticEnergy(self.pin_model, self.pin_data, q_pin, v_pin)
         potential = pin.computePotentialEnergy(self.pin_model, self.pin_data, q_pin)
         return float(kinetic + potential)
@@ -273,8 +272,8 @@ class HoopPoleModel:
         q, nu = self.check_state(q, nu)
         nu_dot = check_vector(nu_dot, self.nv, "nu_dot")
         q_pin = q[self._pin_from_q]
-        S = self._S_pin(q)
-        a_pin = S @ nu_dot + self._S_dot_nu_pin(q, nu)
+        S, drift = self._constraint(q, nu)
+        a_pin = S @ nu_dot + drift
         pin.rnea(self.pin_model, self.pin_data, q_pin, S @ nu, a_pin)
         pin.forwardKinematics(self.pin_model, self.pin_data, q_pin)  # rnea leaves oMi stale
         # Wrench on the hoop about its centre, in the hoop joint frame.

@@ -58,7 +58,7 @@ def test_rolling_without_slipping_and_without_spin(model: HoopPoleModel) -> None
     for _ in range(20):
         q, nu = random_state(model, rng)
         q_pin = q[model._pin_from_q]
-        v_pin = model._S_pin(q) @ nu
+        v_pin = model.qdot(q, nu)[model._pin_from_q]
         pin.forwardKinematics(pm, data, q_pin, v_pin)
         v_h = pin.getVelocity(pm, data, hoop, pin.WORLD)
         v_p = pin.getVelocity(pm, data, pole, pin.WORLD) if pole > 0 else pin.Motion.Zero()

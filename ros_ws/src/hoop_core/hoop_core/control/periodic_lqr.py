@@ -461,16 +461,6 @@ class PeriodicRiccatiSolution:
         return bool(np.max(np.abs(self.closed_loop_multipliers)) < 1.0)
 
 
-def _riccati_residual(
-    R: np.ndarray, A: np.ndarray, S: np.ndarray, G: np.ndarray, grid: _Grid
-) -> float:
-    """Max over the grid of the Riccati residual norm relative to ||G||_F."""
-    R_dot = grid.derivative_at_knots(R)
-    RA = R @ A
-    res = R_dot + np.swapaxes(RA, -1, -2) + RA + G - R @ S @ R
-    return float(np.max(np.linalg.norm(res, axis=(1, 2))) / np.linalg.norm(G))
-
-
 class _Problem:
     """A periodic LQR problem prepared for the solvers (system at the Magnus nodes)."""
 
