@@ -1,0 +1,93 @@
+"""Benchmarks of the ROS-free core: model evaluation, passive simulation, the periodic
+Riccati design, one controller step, the 30 s offline scenario, and the convergence study
+that justifies the plant's RK4 step.
+
+Run: .venv/bin/python bench/bench_core.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from hoop_core import HoopPoleModel, Params
+from hoop_core.closed_loop import LoopTiming, run_closed_loop
+from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.integrate import simulate_passive
+from hoop_core.scenario import initial_state
+
+
+def median_us(fn: Callable[[], object], repeat: int = 7, number: int = 2000) -> float:
+    """Median over `repeat` batches of the mean time per call [microseconds]."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - start) / number * 1e6)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="shorter runs")
+    args = parser.parse_args()
+    params = Params.paper()
+    model = HoopPoleModel(params, "xy_rxry")
+    rng = np.random.default_rng(0)
+    q = np.concatenate([[0.3, 0.05, 0.1, 1.0, -0.05], rng.normal(size=4) * 0.1])
+    nu = np.concatenate([[1.0, 0.1], rng.normal(size=4) * 0.1])
+    u = rng.normal(size=4)
+
+    print("== model (xy_rxry)")
+    print(f"forward_dynamics (Pinocchio): {median_us(lambda: model.forward_dynamics(q, nu, u)):7.1f}"
+          " us median")
+    print(f"terms (Pinocchio):            {median_us(lambda: model.terms(q, nu)):7.1f} us median")
+    from hoop_core.symbolic_model import SymbolicHoopPoleModel
+
+    start = time.perf_counter()
+    oracle = SymbolicHoopPoleModel(params, "xy_rxry")
+    oracle.forward_dynamics(q, nu, u)
+    print(f"sympy route: derivation {time.perf_counter() - start:.1f} s, forward_dynamics "
+          f"{median_us(lambda: oracle.forward_dynamics(q, nu, u), number=300):7.1f} us median")
+    q0, nu0 = initial_state(model)
+    start = time.perf_counter()
+    run = simulate_passive(model, q0, nu0, duration=30.0, dt=1e-3)
+    print(f"passive 30 s at 1 kHz RK4: {time.perf_counter() - start:.2f} s wall "
+          f"(stopped: {run.stop_reason}, simulated {run.t[-1]:.2f} s)")
+
+    print("== controller")
+    gamma_dot_d = paper_gamma_dot_d(params.r_p, params.l_h)
+    start = time.perf_counter()
+    controller = HoopController(model, ControllerConfig.preset("default", gamma_dot_d))
+    design = time.perf_counter() - start
+    solution = controller.stabilizer.solution
+    print(f"linearization + periodic Riccati (newton, {solution.iterations} it): {design:.3f} s; "
+          f"closed-loop |multiplier| max {abs(solution.closed_loop_multipliers[0]):.3f}, "
+          f"open-loop {abs(solution.open_loop_multipliers[0]):.1f}")
+    print(f"controller step: {median_us(lambda: controller.step(0.1, q, nu)):7.1f} us median")
+
+    print("== offline scenario")
+    duration = 10.0 if args.quick else 30.0
+    run = run_closed_loop(model, controller, q0, nu0, duration, LoopTiming())
+    wall = float(run.extra["wall_time"])
+    print(f"{duration:.0f} s scenario, plant RK4 1 ms, contact recorded: {wall:.2f} s wall, "
+          f"{duration / wall:.1f}x real time ({run.stop_reason})")
+
+    print("== convergence of the plant step (state error against a 0.25 ms reference)")
+    horizon = 3.0 if args.quick else 10.0
+    reference = run_closed_loop(model, controller, q0, nu0, horizon,
+                                LoopTiming(plant_dt=0.25e-3), record_contact=False)
+    for dt in (5e-3, 2.5e-3, 5e-3 / 3, 1.25e-3, 1e-3, 0.5e-3):
+        trial = run_closed_loop(model, controller, q0, nu0, horizon, LoopTiming(plant_dt=dt),
+                                record_contact=False)
+        error = max(np.abs(trial.q - reference.q).max(), np.abs(trial.nu - reference.nu).max())
+        print(f"  plant_dt {dt * 1e3:6.3f} ms over {horizon:.0f} s: max state error {error:.2e}")
+
+
+if __name__ == "__main__":
+    main()
