@@ -44,8 +44,8 @@ def main() -> None:
     u = rng.normal(size=4)
 
     print("== model (xy_rxry)")
-    print(f"forward_dynamics (Pinocchio): {median_us(lambda: model.forward_dynamics(q, nu, u)):7.1f}"
-          " us median")
+    fd = median_us(lambda: model.forward_dynamics(q, nu, u))
+    print(f"forward_dynamics (Pinocchio): {fd:7.1f} us median")
     print(f"terms (Pinocchio):            {median_us(lambda: model.terms(q, nu)):7.1f} us median")
     from hoop_core.symbolic_model import SymbolicHoopPoleModel
 

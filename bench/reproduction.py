@@ -117,7 +117,6 @@ def main() -> None:
     print("7.1: printed f_psi from z_o = 0.25")
     runs["printed_fpsi_near"], results["printed_fpsi_near"] = run(
         model, printed_bs, 30.0, {"z_o": 0.25})
-    gains = default.backstepping
     q0, nu0 = initial_state(model)
     results["zeta0_norm"] = zeta_norm(q0[:5], nu0[:2], paper.backstepping, PARAMS.l_h)
     results["proposition_3_1"] = proposition_3_1(paper.backstepping, PARAMS.l_h).as_dict()
