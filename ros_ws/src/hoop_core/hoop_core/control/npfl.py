@@ -26,14 +26,15 @@ def projector(T_h: np.ndarray) -> Projector:
 
     Raises ValueError if T_h is not of rank 2 (the system is not strongly coupled there).
     """
-    TTt = T_h @ T_h.T
-    det = TTt[0, 0] * TTt[1, 1] - TTt[0, 1] * TTt[1, 0]
-    if not det > 1e-14 * (TTt[0, 0] * TTt[1, 1] + 1e-300):
+    a, b, c, d = (T_h @ T_h.T).ravel().tolist()
+    det = a * d - b * c
+    if not det > 1e-14 * (a * d + 1e-300):
         raise ValueError(f"T_h is rank deficient (det(T_h T_h^T) = {det:.3e}): no NPFL here")
-    inv = np.array([[TTt[1, 1], -TTt[0, 1]], [-TTt[1, 0], TTt[0, 0]]]) / det
-    T_pinv = T_h.T @ inv  # (6)
+    T_pinv = T_h.T @ np.array([[d / det, -b / det], [-c / det, a / det]])  # (6)
     P_h = T_pinv @ T_h  # (7)
-    return Projector(T_pinv=T_pinv, P_h=P_h, Q_h=np.eye(T_h.shape[1]) - P_h)  # (8)
+    Q_h = -P_h
+    Q_h.flat[:: T_h.shape[1] + 1] += 1.0  # (8): I_m - P_h
+    return Projector(T_pinv=T_pinv, P_h=P_h, Q_h=Q_h)
 
 
 def solve_spd(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -58,7 +59,7 @@ def reduce_hoop_dynamics(
     M_h: np.ndarray, c_h: np.ndarray, T_h: np.ndarray, M_p: np.ndarray, c_p: np.ndarray
 ) -> ReducedHoopDynamics:
     """Eliminate qp_dd from (1)-(2): M_r qh_dd + c_r = -T_h M_p^{-1} u (11)-(13)."""
-    X = solve_spd(M_p, np.column_stack([T_h.T, c_p]))
+    X = solve_spd(M_p, np.hstack([T_h.T, c_p[:, None]]))
     Mp_inv_Th_T, Mp_inv_cp = X[:, :2], X[:, 2]
     return ReducedHoopDynamics(
         M_r=M_h - T_h @ Mp_inv_Th_T, c_r=c_h - T_h @ Mp_inv_cp,
