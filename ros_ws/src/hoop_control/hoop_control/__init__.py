@@ -1,0 +1,1 @@
+"""Controller node for the robotic hula-hoop (estimator, NPFL + periodic LQR)."""

@@ -1,0 +1,26 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "hoop_control"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Hoop team",
+    maintainer_email="dev@hoop-robotics.org",
+    description="Controller node for the robotic hula-hoop (estimator, NPFL + periodic LQR).",
+    license="BSD-3-Clause",
+    entry_points={
+        # Node authors: add "name = hoop_control.module:main" entries here.
+        "console_scripts": [],
+    },
+)

@@ -1,0 +1,1 @@
+"""Simulator node for the robotic hula-hoop (hoop-pole plant, /clock, ground truth)."""

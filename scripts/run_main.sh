@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The project's main job: set up .venv, then run MAIN_CMD inside it.
+#
+#   bash scripts/run_main.sh [extra arguments passed on to MAIN_CMD]
+#
+# Results go to runs/<UTC timestamp>/ (runs/ is not committed).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+RUN_DIR="runs/$(date -u +%Y%m%d-%H%M%S)"
+
+# The main job: change it here, and only here. Runs from the repo root with the
+# venv's bin/ first on PATH; "$@" is appended.
+MAIN_CMD=(hoop-offline --out "$RUN_DIR")
+
+VENV="${HOOP_VENV:-$ROOT/.venv}"
+bash scripts/setup.sh
+export PATH="$VENV/bin:$PATH" VIRTUAL_ENV="$VENV"
+
+if [[ ! -x "$VENV/bin/${MAIN_CMD[0]}" ]] && ! command -v "${MAIN_CMD[0]}" >/dev/null 2>&1; then
+    echo "[main] ERROR: '${MAIN_CMD[0]}' is not installed in $VENV (is its package's console_scripts entry there?)" >&2
+    exit 127
+fi
+mkdir -p runs
+echo "[main] ${MAIN_CMD[*]} $*"
+exec "${MAIN_CMD[@]}" "$@"
