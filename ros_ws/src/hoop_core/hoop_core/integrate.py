@@ -59,9 +59,10 @@ def rk4_advance(
     y = np.concatenate([q, nu])
     for _ in range(steps):
         y_next = _rk4(model, y, u, h)
-        violation = model.domain_violation(y_next[:nq])
-        if violation is None and not np.isfinite(y_next[nq:]).all():
-            violation = "non-finite velocity"
+        if np.isfinite(y_next).all():
+            violation = model.geometric_violation(y_next)
+        else:
+            violation = "non-finite state"
         if violation is not None:
             break
         y = y_next

@@ -297,10 +297,14 @@ class HoopPoleModel:
     # ---- validity domain (SPEC §2) ---------------------------------------------
     def domain_violation(self, q: np.ndarray) -> str | None:
         """Why q lies outside the model's validity domain, or None inside it."""
-        p = self.params
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             return "non-finite state"
-        z_o, phi = q[2], q[4]
+        return self.geometric_violation(q)
+
+    def geometric_violation(self, q: np.ndarray) -> str | None:
+        """The domain check of SPEC §2 for a q known to be finite (integrators' fast path)."""
+        p = self.params
+        z_o, phi = float(q[2]), float(q[4])
         if z_o > 0.5 * p.l_p:
             return f"hoop left the pole past its upper end (z_o = {z_o:.4f} m)"
         if z_o < -0.5 * p.l_p:
