@@ -1,0 +1,163 @@
+"""Benchmarks of the vision emulation and the hoop state filter (issue #6): PnP time per
+frame, q_c measurement and filter step times, and the estimation errors against the truth
+over the default closed-loop run (camera 50 Hz, pixel noise, latency), at every 200 Hz
+control tick.
+
+Run: .venv/bin/python bench/bench_vision.py [--duration 10] [--noise 0.5] [--latency 0.01]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from hoop_core import HoopPoleModel, Params
+from hoop_core.closed_loop import run_closed_loop
+from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.estimation.hoop_filter import HoopFilter
+from hoop_core.estimation.inverse_kinematics import contact_measurement, wrap_angle
+from hoop_core.scenario import initial_state
+from hoop_core.vision.camera import FiducialLayout, HoopCameraEmulator, PinholeCamera
+from hoop_core.vision.pnp import solve_pnp
+
+NAMES = ("gamma", "psi", "z_o", "theta", "phi", "gamma_dot", "psi_dot")
+UNITS = ("rad", "rad", "m", "rad", "rad", "rad/s", "rad/s")
+ANGLES = [0, 1, 3, 4]
+
+
+def median_us(fn: Callable[[], object], repeat: int = 5, number: int = 200) -> float:
+    """Median over `repeat` batches of the mean time per call [microseconds]."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - start) / number * 1e6)
+    return statistics.median(times)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration", type=float, default=10.0, help="closed-loop run [s]")
+    parser.add_argument("--noise", type=float, default=0.5, help="pixel noise std [px]")
+    parser.add_argument("--latency", type=float, default=0.01, help="frame latency [s]")
+    parser.add_argument("--drop", type=float, default=0.0, help="frame drop probability")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--skip", type=float, default=0.5,
+                        help="initial transient left out of the statistics [s]")
+    args = parser.parse_args()
+    params = Params.paper()
+    model = HoopPoleModel(params, "xy_rxry")
+    camera, layout = PinholeCamera.default(), FiducialLayout.ring(params.l_h)
+    emulator = HoopCameraEmulator(camera, layout, params, pixel_noise=args.noise,
+                                  drop_probability=args.drop, latency=args.latency)
+    rng = np.random.default_rng(args.seed)
+    config = ControllerConfig.preset("default", paper_gamma_dot_d(params.r_p, params.l_h))
+    q0, nu0 = initial_state(model)
+    start = time.perf_counter()
+    run = run_closed_loop(model, HoopController(model, config), q0, nu0, args.duration,
+                          record_contact=False)
+    print(f"== closed loop (default controller, xy_rxry): {run.t[-1]:.1f} s simulated in "
+          f"{time.perf_counter() - start:.1f} s, {run.stop_reason}")
+
+    # ---- timings on one representative frame ---------------------------------------
+    q = run.q[len(run.t) // 2]
+    R_wh, o_h = model.hoop_pose_world(q)
+    R_wp, o_p = model.pole_pose_world(q)
+    frame = emulator.observe(R_wh, o_h, R_wp, o_p, np.random.default_rng(1))
+    previous = model.hoop_pose_world(run.q[len(run.t) // 2 - 4])  # the pose a frame earlier
+    pose = solve_pnp(frame.pixels, frame.ids, camera, layout, previous, args.noise)
+    meas = contact_measurement(pose.R_wh, pose.o_h, pose.covariance, R_wp, o_p, params)
+    print(f"== timings ({len(frame.ids)} fiducials visible)")
+    print(f"observe (projection, occlusion, noise): "
+          f"{median_us(lambda: emulator.observe(R_wh, o_h, R_wp, o_p, rng)):8.1f} us")
+    warm = median_us(lambda: solve_pnp(frame.pixels, frame.ids, camera, layout, previous,
+                                       args.noise))
+    print(f"PnP warm-started from the previous frame: {warm:8.1f} us "
+          f"({pose.iterations} iterations)")
+    cold = median_us(lambda: solve_pnp(frame.pixels, frame.ids, camera, layout))
+    print(f"PnP from the homography (no warm start):  {cold:8.1f} us")
+    ik = median_us(lambda: contact_measurement(pose.R_wh, pose.o_h, pose.covariance, R_wp,
+                                               o_p, params))
+    print(f"q_c measurement (inverse kinematics + covariance): {ik:8.1f} us")
+    bench_filter = HoopFilter(params)
+    bench_filter.update(0.0, meas.q_c, meas.covariance)
+    clock = [0.0]
+
+    def tick() -> None:
+        bench_filter.predict(clock[0], 0.005, np.zeros(2))
+        clock[0] += 0.005
+
+    predict = median_us(tick, number=2000)
+    print(f"filter predict (one 5 ms tick): {predict:8.1f} us")
+
+    def late_update() -> None:  # one frame: 4 ticks, then the frame exposed `latency` ago
+        for _ in range(4):
+            tick()
+        bench_filter.update(clock[0] - args.latency, meas.q_c, meas.covariance)
+
+    late = median_us(late_update, number=200) - 4.0 * predict
+    print(f"filter update {args.latency * 1e3:.0f} ms late (fuse + re-propagate): "
+          f"{late:8.1f} us")
+
+    # ---- estimation along the closed loop ------------------------------------------
+    f = HoopFilter(params)
+    pending: list[tuple[float, float, np.ndarray, np.ndarray]] = []
+    previous = None
+    errors, nees, raw, visible = [], [], [], []
+    failures = dropped = 0
+    for k, t in enumerate(run.t):
+        q = run.q[k]
+        if k % 4 == 0:
+            R_wh, o_h = model.hoop_pose_world(q)
+            R_wp, o_p = model.pole_pose_world(q)
+            frame = emulator.observe(R_wh, o_h, R_wp, o_p, rng, t_exposure=t)
+            if frame is None:
+                dropped += 1
+            else:
+                visible.append(len(frame.ids))
+                pose = solve_pnp(frame.pixels, frame.ids, camera, layout, previous, args.noise)
+                if pose.success:
+                    previous = (pose.R_wh, pose.o_h)
+                    meas = contact_measurement(pose.R_wh, pose.o_h, pose.covariance, R_wp, o_p,
+                                               params)
+                    pending.append((frame.t_arrival, t, meas.q_c, meas.covariance))
+                    e = meas.q_c - q[:5]
+                    e[ANGLES] = wrap_angle(e[ANGLES])
+                    if t >= args.skip:
+                        raw.append(e)
+                else:
+                    failures += 1
+                    previous = None
+        while pending and pending[0][0] <= t + 1e-9:
+            _, t_exp, z, R = pending.pop(0)
+            f.update(t_exp, z, R)
+        if f.initialized and t >= args.skip:
+            e = f.state - np.concatenate([q[:5], run.nu[k, :2]])
+            e[ANGLES] = wrap_angle(e[ANGLES])
+            errors.append(e)
+            nees.append(e @ np.linalg.solve(f.covariance, e))
+        if k < len(run.t) - 1:
+            f.predict(t, 0.005, run.extra["v_p"][k])
+    errors, raw = np.array(errors), np.array(raw)
+    print(f"== estimation over {args.skip:.1f}..{run.t[-1]:.1f} s: noise {args.noise} px, "
+          f"latency {args.latency * 1e3:.0f} ms, drop {args.drop:.0%}, seed {args.seed}")
+    print(f"fiducials visible per frame: min {min(visible)}, mean {np.mean(visible):.1f}; "
+          f"frames dropped {dropped}, PnP failures {failures}; filter: rejected "
+          f"{f.rejected_count}, gated {f.gated_count}, stale at the end {f.stale}")
+    print(f"{'':10s} {'per-frame measurement':>22s} {'filter, every tick':>20s} "
+          f"{'filter max':>12s}")
+    for i, (name, unit) in enumerate(zip(NAMES, UNITS, strict=True)):
+        frame_rms = f"{np.sqrt(np.mean(raw[:, i] ** 2)):.2e}" if i < 5 else "-"
+        print(f"{name:10s} {frame_rms:>22s} {np.sqrt(np.mean(errors[:, i] ** 2)):>20.2e} "
+              f"{np.abs(errors[:, i]).max():>12.2e}  RMS [{unit}]")
+    print(f"filter NEES mean {np.mean(nees):.2f} (7 for a consistent filter; below: "
+          f"conservative)")
+
+
+if __name__ == "__main__":
+    main()

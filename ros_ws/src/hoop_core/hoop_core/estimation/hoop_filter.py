@@ -1,0 +1,289 @@
+"""Hoop state filter: 200 Hz model prediction fused with late 50 Hz vision measurements.
+
+State x = [gamma, psi, z_o, theta, phi, gamma_dot, psi_dot] [rad, rad, m, rad, rad, rad/s,
+rad/s] (q_c then nu_h, SPEC §1 order), gamma and theta unwrapped (continuous).
+
+Process model (the interim estimator's, `HoopStatePropagator`): over a control period the
+commanded hoop acceleration qh_dd = v_p is held, (z_o, theta, phi) follow the rolling
+constraints (3)-(5); the mean is integrated by RK4. The true hoop acceleration differs
+from v_p (zero-order hold of u within the period, estimation errors in the loop): white
+noise of spectral density accel_noise_density^2 on (gamma_dd, psi_dd) covers it, and
+coordinate_noise_density^2 on the five coordinate rates any other model error. The
+covariance follows the linearization A = d f / d x: F = I + A dt + (A dt)^2 / 2 and
+Q = Qc dt + (A Qc + Qc A^T) dt^2 / 2 + A Qc A^T dt^3 / 3.
+
+Measurement: q_c (from the inverse kinematics of a measured pose) with its covariance
+R, stamped by the exposure time; innovations of the angles are wrapped to [-pi, pi).
+A measurement arrives late (latency ~10 ms): the filter keeps the states, covariances
+and inputs of the last `history` seconds, applies the update at the exposure time
+(splitting the control period that contains it) and re-propagates to the present.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2
+
+from hoop_core.estimation.hoop_propagator import HoopStatePropagator
+from hoop_core.estimation.inverse_kinematics import ANGLE_INDICES, wrap_angle
+from hoop_core.model import check_vector
+from hoop_core.params import Params
+
+_STAMP_EPS = 1e-9  # [s]: stamps closer than this are the same instant
+_ANGLES = list(ANGLE_INDICES)
+
+
+@dataclass(frozen=True)
+class HoopFilterConfig:
+    """Tuning and bookkeeping of `HoopFilter`.
+
+    accel_noise_density [rad/s^2/sqrt(Hz)]: process noise on (gamma_dd, psi_dd);
+    coordinate_noise_density [rad/sqrt(s), m/sqrt(s)]: on the rates of [gamma, psi, z_o,
+    theta, phi]; initial_nu_h [rad/s] and initial_nu_h_std [rad/s]: the
+    prior of the rates at the first measurement (q_c takes the measurement's value and
+    covariance); history [s]: how far back a late measurement can be fused;
+    frame_period [s] and stale_after_frames: `stale` once no measurement was accepted for
+    more than stale_after_frames frames; gate: threshold on the normalized innovation
+    squared (chi-square, 5 degrees of freedom) above which a measurement is rejected as
+    an outlier while the filter is not stale (None: no gating).
+    """
+
+    accel_noise_density: tuple[float, float] = (0.05, 0.5)
+    coordinate_noise_density: tuple[float, float, float, float, float] = (0.0,) * 5
+    initial_nu_h: tuple[float, float] = (0.0, 0.0)
+    initial_nu_h_std: tuple[float, float] = (2.0, 2.0)
+    history: float = 0.1
+    frame_period: float = 0.02
+    stale_after_frames: int = 5
+    gate: float | None = float(chi2.isf(1e-6, 5))
+
+    def __post_init__(self) -> None:
+        for name in ("accel_noise_density", "coordinate_noise_density", "initial_nu_h_std"):
+            values = np.asarray(getattr(self, name), dtype=float)
+            if not (np.isfinite(values).all() and (values >= 0.0).all()):
+                raise ValueError(f"{name} must be non-negative and finite, got {values}")
+        if not np.isfinite(self.initial_nu_h).all():
+            raise ValueError(f"initial_nu_h must be finite, got {self.initial_nu_h}")
+        for name in ("history", "frame_period"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.stale_after_frames < 1:
+            raise ValueError(f"stale_after_frames must be >= 1, got {self.stale_after_frames}")
+        if self.gate is not None and not self.gate > 0.0:
+            raise ValueError(f"gate must be positive or None, got {self.gate}")
+
+
+@dataclass
+class _Node:
+    """The estimate at time t [s] (x, P; None before the first measurement) and the input
+    v_p held from t for dt [s] (None for the present, the last node)."""
+
+    t: float
+    x: np.ndarray | None
+    P: np.ndarray | None
+    v_p: np.ndarray | None = None
+    dt: float | None = None
+
+
+class HoopFilter:
+    """Extended Kalman filter of the hoop state with delayed measurements (module
+    docstring). Time starts at the first `predict` or `update` call."""
+
+    def __init__(self, params: Params, config: HoopFilterConfig | None = None) -> None:
+        self.params = params
+        self.config = config or HoopFilterConfig()
+        self._propagator = HoopStatePropagator(params)
+        self._qc = np.diag(np.concatenate([np.square(self.config.coordinate_noise_density),
+                                           np.square(self.config.accel_noise_density)]))
+        self._nodes: list[_Node] = []
+        self._last_stamp: float | None = None  # latest measurement stamp received
+        self._last_accepted: float | None = None  # latest measurement stamp fused
+        self.rejected_count = 0  # measurements older than the history
+        self.gated_count = 0  # measurements rejected by the innovation gate
+        self.last_nis: float = math.nan  # normalized innovation squared of the last update
+
+    # ---- state -------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Time of the current estimate [s] (NaN before the first call)."""
+        return self._nodes[-1].t if self._nodes else math.nan
+
+    @property
+    def initialized(self) -> bool:
+        """True once a measurement has been fused."""
+        return bool(self._nodes) and self._nodes[-1].x is not None
+
+    def _head(self) -> _Node:
+        if not self.initialized:
+            raise RuntimeError("no hoop measurement fused yet: the estimate is undefined")
+        return self._nodes[-1]
+
+    @property
+    def state(self) -> np.ndarray:
+        """x = [q_c; nu_h] (7,) now."""
+        return self._head().x.copy()
+
+    @property
+    def q_c(self) -> np.ndarray:
+        """[gamma, psi, z_o, theta, phi] now [rad, m]; gamma and theta unwrapped."""
+        return self._head().x[:5].copy()
+
+    @property
+    def nu_h(self) -> np.ndarray:
+        """[gamma_dot, psi_dot] now [rad/s]."""
+        return self._head().x[5:].copy()
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Covariance (7, 7) of the state now."""
+        return self._head().P.copy()
+
+    @property
+    def age_of_last_measurement(self) -> float:
+        """Time since the exposure of the last fused measurement [s] (inf if none)."""
+        if self._last_accepted is None:
+            return math.inf
+        return self.time - self._last_accepted
+
+    @property
+    def stale(self) -> bool:
+        """No measurement fused for more than stale_after_frames frame periods."""
+        c = self.config
+        return self.age_of_last_measurement > c.stale_after_frames * c.frame_period + _STAMP_EPS
+
+    # ---- process model -------------------------------------------------------------
+    def _step(self, x: np.ndarray, P: np.ndarray, v_p: np.ndarray, dt: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """(x, P) propagated by dt [s] under v_p held."""
+        prop = self._propagator
+        prop.correct(x[:5], x[5:])
+        prop.predict(dt, v_p)
+        l_h, r_p = self.params.l_h, self.params.r_p
+        psi, phi, gamma_dot = x[1], x[4], x[5]
+        A = np.zeros((7, 7))
+        A[0, 5] = A[1, 6] = 1.0
+        A[2, 4], A[2, 5] = -l_h * math.cos(phi) * gamma_dot, -l_h * math.sin(phi)
+        A[3, 4], A[3, 5] = -l_h * math.sin(phi) / r_p * gamma_dot, l_h * math.cos(phi) / r_p
+        A[4, 1], A[4, 5] = -math.cos(psi) * gamma_dot, -math.sin(psi)
+        Adt = A * dt
+        F = np.eye(7) + Adt + 0.5 * Adt @ Adt
+        AQ = A @ self._qc
+        Q = self._qc * dt + (AQ + AQ.T) * (0.5 * dt**2) + AQ @ A.T * (dt**3 / 3.0)
+        P_new = F @ P @ F.T + Q
+        return np.concatenate([prop.q_c, prop.nu_h]), 0.5 * (P_new + P_new.T)
+
+    def _propagate(self, node: _Node, dt: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The estimate dt [s] after `node` under its input (None before initialization)."""
+        if node.x is None:
+            return None, None
+        return self._step(node.x, node.P, node.v_p, dt)
+
+    def _repropagate(self, start: int) -> None:
+        """Recompute the estimates after node `start` from its (new) estimate."""
+        for i in range(start, len(self._nodes) - 1):
+            node = self._nodes[i]
+            self._nodes[i + 1].x, self._nodes[i + 1].P = self._propagate(node, node.dt)
+
+    # ---- inputs --------------------------------------------------------------------
+    def predict(self, t: float, dt: float, v_p: np.ndarray) -> None:
+        """Propagate from the filter time t [s] to t + dt [s] under the commanded hoop
+        acceleration v_p = qh_dd [rad/s^2] (2,), held over the period.
+
+        Calls must chain: t is the time reached by the previous call (any t for the
+        first). ValueError on non-finite or mis-sized inputs, dt <= 0, or a broken chain.
+        """
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be positive, got {dt}")
+        v_p = check_vector(v_p, 2, "v_p").copy()
+        if not self._nodes:
+            self._nodes.append(_Node(t, None, None))
+        head = self._nodes[-1]
+        if abs(t - head.t) > _STAMP_EPS:
+            raise ValueError(f"predict from t = {t:.6f} s but the filter is at {head.t:.6f} s: "
+                             "each call must start where the previous one ended")
+        head.v_p, head.dt = v_p, dt
+        self._nodes.append(_Node(t + dt, *self._propagate(head, dt)))
+        horizon = self._nodes[-1].t - self.config.history - _STAMP_EPS
+        while len(self._nodes) > 1 and self._nodes[1].t <= horizon:
+            self._nodes.pop(0)
+
+    def update(self, t_exposure: float, q_c_meas: np.ndarray, R_meas: np.ndarray) -> bool:
+        """Fuse the measurement q_c_meas (5,) [rad, m] of covariance R_meas (5, 5), exposed
+        at t_exposure [s] (at most the filter time, later than the previous measurement).
+
+        Returns True when fused; False when rejected: older than the history (counted in
+        `rejected_count`) or an outlier for the innovation gate (`gated_count`). The first
+        fused measurement initializes the estimate. ValueError on non-finite or mis-sized
+        inputs, a covariance that is not symmetric positive definite, a stamp in the
+        future, or a stamp not after the previous measurement's.
+        """
+        if not math.isfinite(t_exposure):
+            raise ValueError(f"t_exposure must be finite, got {t_exposure}")
+        z = check_vector(q_c_meas, 5, "q_c_meas")
+        R = np.asarray(R_meas, dtype=float)
+        if R.shape != (5, 5) or not np.isfinite(R).all():
+            raise ValueError(f"R_meas must be a finite (5, 5) array, got shape {R.shape}")
+        if not np.allclose(R, R.T, rtol=1e-9, atol=1e-15):
+            raise ValueError("R_meas is not symmetric")
+        try:
+            np.linalg.cholesky(R)
+        except np.linalg.LinAlgError:
+            raise ValueError("R_meas is not positive definite") from None
+        if not self._nodes:
+            self._nodes.append(_Node(t_exposure, None, None))
+        if t_exposure > self.time + _STAMP_EPS:
+            raise ValueError(f"measurement stamped {t_exposure:.6f} s is in the future of the "
+                             f"filter time {self.time:.6f} s")
+        if self._last_stamp is not None and t_exposure <= self._last_stamp + _STAMP_EPS:
+            raise ValueError(f"measurement stamped {t_exposure:.6f} s is not after the previous "
+                             f"one ({self._last_stamp:.6f} s): stamps must increase")
+        self._last_stamp = t_exposure
+        if t_exposure < self._nodes[0].t - _STAMP_EPS:
+            self.rejected_count += 1
+            return False
+        i = self._node_at(t_exposure)
+        node = self._nodes[i]
+        if node.x is None:
+            nu0 = np.asarray(self.config.initial_nu_h, dtype=float)
+            node.x = np.concatenate([z, nu0])
+            node.P = np.zeros((7, 7))
+            node.P[:5, :5] = R
+            node.P[5:, 5:] = np.diag(np.square(self.config.initial_nu_h_std))
+            self.last_nis = math.nan
+        else:
+            innovation = z - node.x[:5]
+            innovation[_ANGLES] = wrap_angle(innovation[_ANGLES])
+            S = node.P[:5, :5] + R
+            gain = np.linalg.solve(S, node.P[:5, :]).T  # P H^T S^-1, S symmetric
+            nis = float(innovation @ np.linalg.solve(S, innovation))
+            if self.config.gate is not None and nis > self.config.gate and not self.stale:
+                self.gated_count += 1
+                return False
+            self.last_nis = nis
+            node.x = node.x + gain @ innovation
+            joseph = np.eye(7)
+            joseph[:, :5] -= gain
+            P = joseph @ node.P @ joseph.T + gain @ R @ gain.T
+            node.P = 0.5 * (P + P.T)
+        self._repropagate(i)
+        self._last_accepted = t_exposure
+        return True
+
+    def _node_at(self, t: float) -> int:
+        """Index of a node at time t [s], splitting the period that contains t if needed."""
+        i = len(self._nodes) - 1
+        while self._nodes[i].t > t + _STAMP_EPS:
+            i -= 1
+        node = self._nodes[i]
+        if abs(node.t - t) <= _STAMP_EPS:
+            return i
+        lead = t - node.t
+        split = _Node(t, *self._propagate(node, lead), v_p=node.v_p, dt=node.dt - lead)
+        node.dt = lead
+        self._nodes.insert(i + 1, split)
+        return i + 1
