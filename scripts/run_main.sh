@@ -5,6 +5,8 @@
 #
 # Results go to runs/<UTC timestamp>/ (runs/ is not committed).
 set -euo pipefail
+# DDS discovery stays on this machine (the graph needs no network).
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"

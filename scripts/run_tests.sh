@@ -8,6 +8,8 @@
 # 3. python -m pytest (config: pytest.ini; testpaths tests/ and ros_ws/src/*/test)
 # Exit status: non-zero if ruff or pytest fails, or if pytest collected no test.
 set -uo pipefail
+# DDS discovery stays on this machine (the graph needs no network).
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${HOOP_VENV:-$ROOT/.venv}"

@@ -14,6 +14,8 @@
 #      ament index marker, config/...) into the venv prefix, as colcon would
 #   5. write a .pth file so that every interpreter of the venv starts with
 #      AMENT_PREFIX_PATH containing the venv prefix (needed by ament_index_python)
+#      and, unless already set, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (DDS stays on
+#      this machine: the simulation graph needs no network)
 #   6. write a stamp (hash of the lock, this script and the packages' setup and
 #      data files); the next run with the same hash skips steps 3-5
 #
@@ -200,9 +202,10 @@ else
 fi
 
 # --- 5. AMENT_PREFIX_PATH at interpreter start-up -----------------------------------
-log "writing $SITE/$PTH_NAME (AMENT_PREFIX_PATH += venv prefix)"
+log "writing $SITE/$PTH_NAME (AMENT_PREFIX_PATH += venv prefix; DDS discovery on localhost)"
 cat > "$SITE/$PTH_NAME" <<'EOF'
 import os, sys; _p = [x for x in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if x]; sys.prefix in _p or os.environ.__setitem__('AMENT_PREFIX_PATH', os.pathsep.join(_p + [sys.prefix]))
+import os; os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 EOF
 "$VPY" -c 'import os, sys; assert sys.prefix in os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)' \
     || die "the .pth file did not set AMENT_PREFIX_PATH"
