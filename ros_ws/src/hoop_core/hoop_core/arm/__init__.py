@@ -1,0 +1,10 @@
+"""The humanoid arm that holds the pole (SPEC §5): TALOS's left arm, ROS-free.
+
+- `talos`: the 7-joint arm with the pole rigidly in the gripper (Pinocchio), its limits,
+  forward and inverse kinematics to the pole frame, and the map from the arm state to the
+  hoop model's pole coordinates.
+- `inertia_shaping`: joint torques that make the pole respond to the commanded u and the
+  measured hoop wrench as the apparent body of Table I would.
+- `feasibility`: inverse kinematics and inverse dynamics of the arm along the ideal
+  plant's steady wobble, for the arm scenarios.
+"""
