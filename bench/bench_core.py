@@ -15,6 +15,8 @@ from collections.abc import Callable
 import numpy as np
 
 from hoop_core import HoopPoleModel, Params
+from hoop_core.arm.plant import ArmCarrier, real_pole_params
+from hoop_core.arm.talos import PoleMount, TalosArm, grasp_offset
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.integrate import simulate_passive
@@ -47,6 +49,13 @@ def main() -> None:
     fd = median_us(lambda: model.forward_dynamics(q, nu, u))
     print(f"forward_dynamics (Pinocchio): {fd:7.1f} us median")
     print(f"terms (Pinocchio):            {median_us(lambda: model.terms(q, nu)):7.1f} us median")
+    arm = TalosArm(PoleMount(com_above_grasp=grasp_offset("near_top")))
+    arm_model = HoopPoleModel(real_pole_params(params, arm), ArmCarrier(arm))
+    q_arm = np.concatenate([q[:5], arm.q_nominal])
+    nu_arm = np.concatenate([nu[:2], rng.normal(size=7) * 0.1])
+    tau = arm.gravity_torque(arm.q_nominal)
+    print(f"forward_dynamics (talos_left_arm carrier, 12 joints): "
+          f"{median_us(lambda: arm_model.forward_dynamics(q_arm, nu_arm, tau)):7.1f} us median")
     from hoop_core.symbolic_model import SymbolicHoopPoleModel
 
     start = time.perf_counter()

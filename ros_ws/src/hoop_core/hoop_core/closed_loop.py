@@ -4,6 +4,7 @@ zero-order hold, hoop measured at the vision rate and propagated in between.
 Timing per control tick k (t_k = k T): a hoop measurement of the true state when t_k is
 a vision instant; the controller computes u_k from (hoop estimate, measured pole state);
 the plant integrates [t_k, t_k+1] with u_k held; the estimator predicts with v_p.
+The plant is the model (RK4) or any `hoop_core.plant.Plant` (MuJoCo's contact world).
 """
 
 from __future__ import annotations
@@ -18,13 +19,15 @@ import numpy as np
 from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import HoopController
 from hoop_core.estimation.hoop_propagator import HoopStatePropagator
-from hoop_core.integrate import COMPLETED, Trajectory, rk4_advance
+from hoop_core.integrate import COMPLETED, Trajectory
 from hoop_core.model import HoopPoleModel
+from hoop_core.plant import ModelPlant, Plant
 
 
 @dataclass(frozen=True)
 class LoopTiming:
-    """control_period T [s] (200 Hz), vision_period T_v [s] (50 Hz), plant_dt [s] (RK4)."""
+    """control_period T [s] (200 Hz), vision_period T_v [s] (50 Hz), plant_dt [s] (RK4
+    of the model plant)."""
 
     control_period: float = 0.005
     vision_period: float = 0.02
@@ -55,7 +58,7 @@ RECORDED = ("v_p", "u_p", "u_q", "xi", "eta", "hoop_estimate_error", "contact_no
 
 
 def run_closed_loop(
-    plant: HoopPoleModel,
+    plant: HoopPoleModel | Plant,
     controller: HoopController,
     q0: np.ndarray,
     nu0: np.ndarray,
@@ -65,17 +68,24 @@ def run_closed_loop(
     record_contact: bool = True,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
-    domain or the controller its own. extra holds the RECORDED series per tick, and
-    `wall_time` [s]. contact_* (normal force [N], friction ratio) are computed from the
-    plant's accelerations when record_contact is set."""
+    domain or the controller its own. plant: a model (integrated by RK4 at
+    timing.plant_dt, `ModelPlant`) or a `Plant`. extra holds the RECORDED series per tick,
+    the plant's diagnostics per tick (by their names) and `wall_time` [s]. contact_*
+    (normal force [N], friction ratio) are the model's, from its accelerations, when
+    record_contact is set."""
     timing = timing or LoopTiming()
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
-    q, nu = plant.check_state(q0, nu0)
+    if isinstance(plant, HoopPoleModel):
+        plant = ModelPlant(plant, timing.plant_dt)
+    model = plant.model
+    step = plant.reset(*model.check_state(q0, nu0))
+    q, nu = step.q, step.nu
     T = timing.control_period
     n_ticks = round(duration / T)
-    estimator = HoopStatePropagator(plant.params)
-    rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *RECORDED)}
+    estimator = HoopStatePropagator(model.params)
+    series = (*RECORDED, *step.diagnostics)
+    rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *series)}
     reason = COMPLETED
     started = time.perf_counter()
     for k in range(n_ticks + 1):
@@ -90,7 +100,7 @@ def run_closed_loop(
             reason = f"controller: {error} at t = {t:.3f} s"
             break
         if record_contact:
-            wrench = plant.contact_wrench(q, nu, plant.forward_dynamics(q, nu, out.u))
+            wrench = model.contact_wrench(q, nu, model.forward_dynamics(q, nu, out.u))
             normal, friction = wrench.normal, wrench.friction_ratio
         else:
             normal = friction = math.nan
@@ -98,21 +108,23 @@ def run_closed_loop(
                             ("u_p", out.u_p), ("u_q", out.u_q), ("xi", out.xi),
                             ("eta", out.eta),
                             ("hoop_estimate_error", np.concatenate([q_est - q, nu_est - nu])[
-                                [0, 1, 2, 3, 4, plant.nq, plant.nq + 1]]),
-                            ("contact_normal", normal), ("contact_friction_ratio", friction)):
+                                [0, 1, 2, 3, 4, model.nq, model.nq + 1]]),
+                            ("contact_normal", normal), ("contact_friction_ratio", friction),
+                            *step.diagnostics.items()):
             rows[name].append(value)
         if k == n_ticks:
             break
-        q, nu, violation = rk4_advance(plant, q, nu, out.u, T, timing.plant_dt)
-        if violation is not None:
-            reason = f"plant: {violation} at t = {t + T:.3f} s"
+        step = plant.advance(out.u, T)
+        if step.violation is not None:
+            reason = f"plant: {step.violation} at t = {t + T:.3f} s"
             break
+        q, nu = step.q, step.nu
         estimator.predict(T, out.v_p)
         if progress is not None and (k + 1) % 200 == 0:
             progress((k + 1) * T)
     wall = time.perf_counter() - started
     arrays = {name: np.array(values) for name, values in rows.items()}
-    extra = {name: arrays[name] for name in RECORDED}
+    extra = {name: arrays[name] for name in series}
     extra["wall_time"] = np.array(wall)
     return Trajectory(
         t=arrays["t"], q=arrays["q"], nu=arrays["nu"], u=arrays["u"], stop_reason=reason,

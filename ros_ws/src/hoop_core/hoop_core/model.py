@@ -1,20 +1,23 @@
 """The hoop-and-pole dynamics model (paper (1)-(5), SPEC §1-§2), built on Pinocchio.
 
-The pole's joints are followed by a serial chain of standard joints for the contact
-coordinates (theta, z_o, the offset r_p, phi, psi, the offset l_h, gamma) ending in the
+A carrier's joints (the free pole's of SPEC §1, or a manipulator holding the pole) end in
+the pole body; a serial chain of standard joints for the contact coordinates (theta, z_o,
+the offset r_p, phi, psi, the offset l_h, gamma) hangs on the pole frame and ends in the
 hoop body. Pinocchio gives the unconstrained mass matrix M and nonlinear effects of that
 tree; the rolling constraints (3)-(5), qdot = S(q) nu, reduce it by Lagrange-d'Alembert:
 
     S^T M S nu_dot + S^T (M S_dot nu + nle(q, S nu)) = [0; u].
 
 Conventions (SPEC §1): q = [gamma, psi, z_o, theta, phi, q_p...],
-nu = [gamma_dot, psi_dot, qp_dot...]. SI units; world z up, gravity -g0 z_w.
+nu = [gamma_dot, psi_dot, qp_dot...], q_p the carrier's coordinates, u the generalized
+forces conjugate to them. SI units; world z up, gravity -g0 z_w.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -74,25 +77,75 @@ def check_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
     return array
 
 
-def _build_tree(params: Params, pole_names: tuple[str, ...]) -> pin.Model:
-    """Pinocchio tree: pole joints, then theta, z_o, phi, psi, gamma and the hoop."""
+@runtime_checkable
+class Carrier(Protocol):
+    """What carries the pole: the joints from the world to the pole body (the model is
+    general in the pole's degrees of freedom: SPEC §1's configurations, or an arm).
+
+    name: the model's `pole_dofs`; coordinate_names: q_p, in the order of the joints
+    `build` appends (each with one position and one velocity coordinate).
+    """
+
+    name: str
+    coordinate_names: tuple[str, ...]
+
+    def build(self, model: pin.Model, params: Params) -> tuple[int, pin.SE3]:
+        """Append the carrier's joints and bodies, the pole's included, to the empty
+        `model` (gravity set); return the joint the pole body hangs on and the placement
+        in that joint's frame of the pole frame (origin at the pole's centre of mass, z
+        along the pole axis), where the contact chain starts."""
+        ...
+
+
+@dataclass(frozen=True)
+class FreePole:
+    """The pole of SPEC §1's table moving on its own joints: translations along the world
+    axes, then R = Rx(alpha1) Ry(alpha2) [Rz(alpha3)] as a serial chain; the pole body is
+    the solid cylinder of mass m_p. `name` is one of `params.POLE_DOFS`."""
+
+    name: str
+
+    def __post_init__(self) -> None:
+        pole_coordinate_names(self.name)  # ValueError for an unknown configuration
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        """q_p's names (SPEC §1)."""
+        return pole_coordinate_names(self.name)
+
+    def build(self, model: pin.Model, params: Params) -> tuple[int, pin.SE3]:
+        """The pole joints and the cylinder, its frame the last joint's (see Carrier)."""
+        identity = pin.SE3.Identity()
+        parent = 0
+        for name in self.coordinate_names:
+            parent = model.addJoint(parent, _POLE_JOINTS[name](), identity, f"pole_{name}")
+        pole_inertia = pin.Inertia(
+            params.m_p,
+            np.zeros(3),
+            np.diag(
+                [params.pole_transverse_inertia] * 2 + [params.pole_axial_inertia]
+            ),
+        )
+        model.appendBodyToJoint(parent, pole_inertia, identity)
+        return parent, identity
+
+
+def _build_tree(params: Params, carrier: Carrier) -> tuple[pin.Model, int, pin.SE3]:
+    """Pinocchio tree: the carrier's joints, then theta, z_o, phi, psi, gamma and the hoop;
+    also the joint carrying the pole and the pole frame's placement in it."""
     model = pin.Model()
     model.name = "hoop_pole"
     model.gravity = pin.Motion(np.array([0.0, 0.0, -params.g0]), np.zeros(3))
     identity = pin.SE3.Identity()
-    parent = 0
-    for name in pole_names:
-        parent = model.addJoint(parent, _POLE_JOINTS[name](), identity, f"pole_{name}")
-    pole_inertia = pin.Inertia(
-        params.m_p,
-        np.zeros(3),
-        np.diag(
-            [params.pole_transverse_inertia] * 2 + [params.pole_axial_inertia]
-        ),
-    )
-    model.appendBodyToJoint(parent, pole_inertia, identity)
+    pole_joint, pole_placement = carrier.build(model, params)
+    m = len(carrier.coordinate_names)
+    if not (model.nq == model.nv == m and pole_joint < model.njoints):
+        raise ValueError(
+            f"carrier {carrier.name!r} built {model.nq} positions and {model.nv} velocities "
+            f"for {m} coordinates (joint {pole_joint} of {model.njoints - 1})"
+        )
     # theta: about z_p through the pole axis; z_o: along z_p.
-    parent = model.addJoint(parent, pin.JointModelRZ(), identity, "theta")
+    parent = model.addJoint(pole_joint, pin.JointModelRZ(), pole_placement, "theta")
     parent = model.addJoint(parent, pin.JointModelPZ(), identity, "z_o")
     # phi: the frame at the contact has axes (x_c, e_theta, e_z); y_c = Rx(-phi) e_theta,
     # so phi turns about -x_c.
@@ -112,26 +165,30 @@ def _build_tree(params: Params, pole_names: tuple[str, ...]) -> pin.Model:
         np.diag([params.hoop_diametral_inertia] * 2 + [params.hoop_axial_inertia]),
     )
     model.appendBodyToJoint(parent, hoop_inertia, identity)
-    return model
+    return model, pole_joint, pole_placement
 
 
 class HoopPoleModel:
     """Reduced dynamics of the hoop rolling on a pole with `pole_dofs` degrees of freedom.
 
+    pole_dofs: a configuration of SPEC §1 (`params.POLE_DOFS`, a `FreePole`) or any
+    `Carrier` (e.g. `hoop_core.arm.plant.ArmCarrier`: an arm's joints, u its torques).
     Arrays are numpy float64. q has 5 + m entries, nu 2 + m, u m (forces [N] on the
     translations, torques [N m] conjugate to the angles), where m = len(pole_names).
     """
 
-    def __init__(self, params: Params, pole_dofs: str = "xy_rxry") -> None:
+    def __init__(self, params: Params, pole_dofs: str | Carrier = "xy_rxry") -> None:
         if not isinstance(params, Params):
             raise TypeError(f"params must be a hoop_core.Params, got {type(params).__name__}")
         self.params = params
-        self.pole_dofs = pole_dofs
-        self.pole_names = pole_coordinate_names(pole_dofs)
+        self.carrier = pole_dofs if isinstance(pole_dofs, Carrier) else FreePole(pole_dofs)
+        self.pole_dofs = self.carrier.name
+        self.pole_names = self.carrier.coordinate_names
         self.m = len(self.pole_names)
         self.nq = 5 + self.m
         self.nv = 2 + self.m
-        self.pin_model = _build_tree(params, self.pole_names)
+        self.pin_model, self._pole_joint, self._pole_placement = _build_tree(
+            params, self.carrier)
         self.pin_data = self.pin_model.createData()
         m = self.m
         # Pinocchio's coordinate order as indices into q (SPEC order).
@@ -139,7 +196,7 @@ class HoopPoleModel:
         self._q_from_pin = np.argsort(self._pin_from_q)
         self._hoop_joint = self.pin_model.getJointId("gamma")
         self._phi_joint = self.pin_model.getJointId("phi")
-        self._pole_joint = self._hoop_joint - 5
+        self._theta_joint = self.pin_model.getJointId("theta")
         # Constant part of S (Pinocchio rows, nu columns); the gamma column is filled
         # per state.
         self._S = np.zeros((5 + m, 2 + m))
@@ -259,8 +316,19 @@ class HoopPoleModel:
         """(R_wp, o_p): pole frame orientation and centre of mass in the world [m]."""
         q, _ = self.check_state(q, np.zeros(self.nv))
         pin.forwardKinematics(self.pin_model, self.pin_data, q[self._pin_from_q])
-        placement = self.pin_data.oMi[self._pole_joint] if self.m else pin.SE3.Identity()
+        placement = self.pin_data.oMi[self._pole_joint] * self._pole_placement
         return placement.rotation.copy(), placement.translation.copy()
+
+    def _transmitted(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> None:
+        """Validated RNEA for the motion (q, nu, nu_dot): pin_data.f holds the wrench each
+        joint transmits to its subtree (in the joint's frame), pin_data.oMi the placements."""
+        q, nu = self.check_state(q, nu)
+        nu_dot = check_vector(nu_dot, self.nv, "nu_dot")
+        q_pin = q[self._pin_from_q]
+        S, drift = self._constraint(q, nu)
+        a_pin = S @ nu_dot + drift
+        pin.rnea(self.pin_model, self.pin_data, q_pin, S @ nu, a_pin)
+        pin.forwardKinematics(self.pin_model, self.pin_data, q_pin)  # rnea leaves oMi stale
 
     def contact_wrench(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> ContactWrench:
         """Wrench of the pole on the hoop, at the contact point, for the motion (q, nu, nu_dot).
@@ -269,13 +337,7 @@ class HoopPoleModel:
         transmits to the hoop body), moved to the contact point and expressed in the
         contact frame (x_c, y_c, z_c) of SPEC §1.
         """
-        q, nu = self.check_state(q, nu)
-        nu_dot = check_vector(nu_dot, self.nv, "nu_dot")
-        q_pin = q[self._pin_from_q]
-        S, drift = self._constraint(q, nu)
-        a_pin = S @ nu_dot + drift
-        pin.rnea(self.pin_model, self.pin_data, q_pin, S @ nu, a_pin)
-        pin.forwardKinematics(self.pin_model, self.pin_data, q_pin)  # rnea leaves oMi stale
+        self._transmitted(q, nu, nu_dot)
         # Wrench on the hoop about its centre, in the hoop joint frame.
         wrench = self.pin_data.f[self._hoop_joint]
         hoop = self.pin_data.oMi[self._hoop_joint]
@@ -293,6 +355,21 @@ class HoopPoleModel:
             rolling_moment=moment_c[1:].copy(),
             force_world=force_w,
         )
+
+    def hoop_wrench_on_pole(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray
+                            ) -> np.ndarray:
+        """The hoop's wrench on the pole [force [N]; moment [N m] about the pole's centre of
+        mass], world axes (6), for the motion (q, nu, nu_dot): what a wrist F/T sensor
+        reads of the hoop once the pole's own weight and inertia are subtracted.
+
+        The contact chain is massless up to the hoop, so the wrench the pole transmits to
+        it through theta (whose frame's origin is the pole's centre of mass) is the one it
+        exerts on the hoop.
+        """
+        self._transmitted(q, nu, nu_dot)
+        wrench = self.pin_data.f[self._theta_joint]
+        rotation = self.pin_data.oMi[self._theta_joint].rotation
+        return -np.concatenate([rotation @ wrench.linear, rotation @ wrench.angular])
 
     # ---- validity domain (SPEC §2) ---------------------------------------------
     def domain_violation(self, q: np.ndarray) -> str | None:

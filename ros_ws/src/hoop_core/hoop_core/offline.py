@@ -1,5 +1,8 @@
 """`hoop-offline`: the paper's §IV simulation without ROS (SPEC §4), figure by figure.
 
+The plant is the model (`--physics model`, RK4) or MuJoCo's contact world
+(`--physics mujoco`: `hoop_core.contact_world.plant.MujocoPlant`, default settings).
+
 Writes into a run folder: timeseries.npz, summary.json, config.json and the PNG figures
 matching the paper's Figs. 2-7.
 """
@@ -25,9 +28,12 @@ from hoop_core.control.pole_lqr import GAIN_SCHEDULES
 from hoop_core.control.zero_dynamics import ZERO_DYNAMICS_VARIANTS
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import POLE_DOFS, Params
+from hoop_core.plant import ModelPlant, Plant
 from hoop_core.report.metrics import jsonable, summarize
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_core.timeseries import save_timeseries
+
+PHYSICS = ("model", "mujoco")
 
 
 def _saturation(text: str) -> float | str:
@@ -66,7 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="look the LQR gain up by measured theta or by time")
     parser.add_argument("--control-period", type=float, default=0.005, help="T [s]")
     parser.add_argument("--vision-period", type=float, default=0.02, help="T_v [s]")
-    parser.add_argument("--plant-dt", type=float, default=1e-3, help="RK4 step [s]")
+    parser.add_argument("--plant-dt", type=float, default=1e-3,
+                        help="RK4 step [s] of the model plant")
+    parser.add_argument("--physics", choices=PHYSICS, default="model",
+                        help="plant: the rolling model (RK4) or MuJoCo's contact world")
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/offline-<date>-<time>)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -91,6 +100,18 @@ def config_from_args(args: argparse.Namespace, params: Params) -> ControllerConf
     return dataclasses.replace(config, nullspace=not args.no_nullspace)
 
 
+def build_plant(physics: str, model: HoopPoleModel, timing: LoopTiming) -> tuple[Plant, dict]:
+    """The plant named by --physics, and its settings for config.json (the model plant's
+    step is timing.plant_dt)."""
+    if physics == "model":
+        return ModelPlant(model, timing.plant_dt), {}
+    from hoop_core.contact_world.plant import MujocoPlant
+
+    plant = MujocoPlant(model.params, model.pole_dofs)
+    return plant, {"contact_world": dataclasses.asdict(plant.world.config),
+                   "loss_time": plant.loss_time, "pose_tolerance": plant.pose_tolerance}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the offline reproduction; returns the process exit code."""
     args = build_parser().parse_args(argv)
@@ -110,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     log = (lambda *_: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     started = time.perf_counter()
     controller = HoopController(model, config)
+    plant, plant_settings = build_plant(args.physics, model, timing)
     if controller.stabilizer is not None:
         solution = controller.stabilizer.solution
         log(f"periodic Riccati ({solution.method}): {time.perf_counter() - started:.2f} s, "
@@ -119,19 +141,21 @@ def main(argv: list[str] | None = None) -> int:
         elapsed = time.perf_counter() - started
         log(f"  t = {t:6.2f} / {args.duration:.2f} s   real-time factor {t / elapsed:5.1f}")
 
-    run = run_closed_loop(model, controller, q0, nu0, args.duration, timing,
+    run = run_closed_loop(plant, controller, q0, nu0, args.duration, timing,
                           progress=None if args.quiet else progress)
     wall = float(run.extra["wall_time"])
     summary = summarize(run, params, args.pole_dofs, config.backstepping.gamma_dot_d,
                         config.backstepping.z_od, realtime_factor=run.t[-1] / wall)
     summary["controller"] = config.variant
     summary["nullspace"] = config.nullspace
+    summary["physics"] = args.physics
     save_timeseries(out / "timeseries.npz", run, args.pole_dofs)
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     (out / "config.json").write_text(json.dumps(
         {"params": dataclasses.asdict(params), "controller": dataclasses.asdict(config),
          "timing": dataclasses.asdict(timing), "pole_dofs": args.pole_dofs,
-         "initial_q": q0.tolist(), "initial_nu": nu0.tolist(), "duration": args.duration},
+         "initial_q": q0.tolist(), "initial_nu": nu0.tolist(), "duration": args.duration,
+         "physics": args.physics, "plant": plant_settings},
         indent=2) + "\n")
     if not args.no_figures:
         from hoop_core.report.figures import write_figures
@@ -142,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stop reason: {run.stop_reason}")
     for key in ("gamma_dot_err_max", "z_o_err_max", "psi_abs_max", "phi_abs_max",
                 "theta_dot_min", "pole_xy_abs_max", "pole_alpha_abs_max", "pole_drift_rate",
-                "pole_amplitude_growth", "realtime_factor"):
+                "pole_amplitude_growth", "realtime_factor",
+                *(key for key in summary if key.startswith("mujoco_"))):
         print(f"  {key:24s} {summary[key]}")
     return 0
 

@@ -7,4 +7,7 @@
   measured hoop wrench as the apparent body of Table I would.
 - `feasibility`: inverse kinematics and inverse dynamics of the arm along the ideal
   plant's steady wobble, for the arm scenarios.
+- `plant`: the coupled arm + pole + hoop model (`ArmCarrier` for `HoopPoleModel`) and the
+  arm plant of the offline loop (`ArmPlant`, driven through inertia shaping).
+- `closed_loop`: the paper's controller on the arm plant (`run_arm_closed_loop`).
 """

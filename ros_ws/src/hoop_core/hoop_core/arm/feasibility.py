@@ -29,12 +29,10 @@ from hoop_core.arm.talos import (
     TalosArm,
     coordinates_to_accel,
     rates_to_twist,
-    wrench_about,
 )
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.integrate import COMPLETED, Trajectory
-from hoop_core.kinematics import contact_frame, pole_pose
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
 from hoop_core.scenario import PAPER_INITIAL, initial_state
@@ -132,14 +130,9 @@ def steady_orbit_state(scenario: ArmScenario, settle: float = 15.0
 def hoop_wrench_on_pole(model: HoopPoleModel, q: np.ndarray, nu: np.ndarray,
                         nu_dot: np.ndarray) -> np.ndarray:
     """The hoop's wrench on the pole [force; moment about the pole's centre of mass]
-    (6, world axes, [N, N m]) for the motion (q, nu, nu_dot): minus the pole's wrench
-    on the hoop at the contact point (HoopPoleModel.contact_wrench)."""
-    wrench = model.contact_wrench(q, nu, nu_dot)
-    R_wp, o_p = pole_pose(q[5:], model.pole_dofs)
-    frame = contact_frame(q[:5], model.params)
-    R_wc = R_wp @ np.column_stack([frame.x_c, frame.y_c, frame.z_c])
-    moment_c = R_wc @ np.array([wrench.torsion, *wrench.rolling_moment])
-    return wrench_about(-wrench.force_world, o_p + R_wp @ frame.c, o_p, -moment_c)
+    (6, world axes, [N, N m]) for the motion (q, nu, nu_dot) of the ideal plant
+    (`HoopPoleModel.hoop_wrench_on_pole`, the wrench the arm's F/T sensor reads)."""
+    return model.hoop_wrench_on_pole(q, nu, nu_dot)
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,10 @@ every step) while the contact still sees the pole's true velocity. A mocap body 
 do: MuJoCo's contacts see no velocity of a mocap body, so friction would oppose the pole's
 motion.
 
+A dynamic pole (`dynamic=True`) has the same joints without armature: a body of mass m_p
+with the solid cylinder's inertia (`Params`), moved by the generalized forces set with
+`apply_pole_forces` (SPEC §2's u, conjugate to q_p) and by the hoop's contact.
+
 The hoop is a free body (freejoint) with the ring's mass and the torus inertia of SPEC §1
 set explicitly (<inertial>), and a collision ring of `n_segments` capsules of radius
 `tube_radius` in its x_h y_h plane. The model's ring has no tube and is smooth; the
@@ -128,10 +132,13 @@ def _fmt(values: object) -> str:
 
 
 def build_mjcf(
-    params: Params, config: ContactWorldConfig | None = None, pole_dofs: str | None = None
+    params: Params, config: ContactWorldConfig | None = None, pole_dofs: str | None = None,
+    dynamic: bool = False,
 ) -> str:
-    """The scene's MJCF text; pole_dofs None gives the locked pole (fixed in the world)."""
+    """The scene's MJCF text; pole_dofs None gives the locked pole (fixed in the world);
+    dynamic: the pole's joints without the drive's armature (module docstring)."""
     config = config or ContactWorldConfig()
+    armature = 0.0 if dynamic else config.drive_armature
     friction = (config.friction, config.torsional_friction, config.rolling_friction)
     contact = (
         f'condim="{config.condim}" friction="{_fmt(friction)}" solref="{_fmt(config.solref)}" '
@@ -147,7 +154,7 @@ def build_mjcf(
     else:
         joints = "\n      ".join(
             f'<joint name="pole_{name}" type="{_POLE_JOINTS[name][0]}" '
-            f'axis="{_POLE_JOINTS[name][1]}" armature="{config.drive_armature:.17g}" '
+            f'axis="{_POLE_JOINTS[name][1]}" armature="{armature:.17g}" '
             'limited="false"/>'
             for name in pole_coordinate_names(pole_dofs)
         )
@@ -233,7 +240,7 @@ class ContactWorld:
 
     pole_dofs None: the pole is fixed in the world, its frame the world frame. Otherwise
     the pole follows the coordinates of that configuration, set by `drive_pole` before
-    every step.
+    every step, or (dynamic) moves under the forces of `apply_pole_forces`.
     """
 
     def __init__(
@@ -241,11 +248,15 @@ class ContactWorld:
         params: Params,
         config: ContactWorldConfig | None = None,
         pole_dofs: str | None = None,
+        dynamic: bool = False,
     ) -> None:
+        if dynamic and pole_dofs is None:
+            raise ValueError("a dynamic pole needs pole_dofs (its joints)")
         self.params = params
         self.config = config or ContactWorldConfig()
         self.pole_dofs = pole_dofs
-        self.xml = build_mjcf(params, self.config, pole_dofs)
+        self.dynamic = dynamic
+        self.xml = build_mjcf(params, self.config, pole_dofs, dynamic)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         hoop_joint = self.model.joint("hoop")
@@ -285,9 +296,18 @@ class ContactWorld:
     def drive_pole(self, q_p: np.ndarray, qp_dot: np.ndarray, qp_dd: np.ndarray) -> None:
         """Put the driven pole at q_p with rates qp_dot and acceleration qp_dd for the next
         step (SPEC §1 units: m, rad and their rates)."""
+        if self.dynamic:
+            raise RuntimeError("a dynamic pole is moved by apply_pole_forces, not driven")
         self.data.qpos[self._pole_qpos] = q_p
         self.data.qvel[self._pole_dof] = qp_dot
         self.data.qfrc_applied[self._pole_dof] = self.config.drive_armature * np.asarray(qp_dd)
+
+    def apply_pole_forces(self, u: np.ndarray) -> None:
+        """Hold the generalized forces u on the dynamic pole's joints (SPEC §1: forces [N]
+        on the translations, torques [N m] conjugate to the angles) until changed."""
+        if not self.dynamic:
+            raise RuntimeError("only a dynamic pole takes forces (see drive_pole)")
+        self.data.qfrc_applied[self._pole_dof] = u
 
     def step(self, n: int = 1) -> None:
         """Advance n MuJoCo steps of config.timestep."""
@@ -379,4 +399,6 @@ class ContactWorld:
             self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, body, self._velocity, 0
         )
         w = self._velocity[:3].copy()
-        return self._velocity[3:] + np.cross(w, point - self.data.xpos[body]), w
+        arm = np.empty(3)  # w x (point - origin); mju_cross: np.cross is slow on 3-vectors
+        mujoco.mju_cross(arm, w, point - self.data.xpos[body])
+        return self._velocity[3:] + arm, w

@@ -15,6 +15,13 @@ from hoop_core.params import Params, pole_coordinate_names
 
 TAIL_ERRORS = 10.0  # s: window of the hoop error metrics and the drift fit
 TAIL_AMPLITUDE = 5.0  # s: window of the oscillation amplitudes
+# Per-tick diagnostics of the MuJoCo plant (hoop_core.contact_world.plant) and how the
+# summary reduces them over the run after its first sample (key f"{series}_{reduction}"):
+# at t = 0 the capsule ring may not touch yet (its corners sit up to 55 um off the model's
+# smooth ring), it does within the first tick.
+PLANT_DIAGNOSTICS = (("mujoco_slip", "max"), ("mujoco_slip", "median"), ("mujoco_spin", "max"),
+                     ("mujoco_normal_force", "min"), ("mujoco_normal_force", "max"),
+                     ("mujoco_penetration", "max"), ("mujoco_contact_free_time", "sum"))
 
 
 def jsonable(value: object) -> object:
@@ -121,6 +128,10 @@ def summarize(
         summary["contact_friction_ratio_max"] = (
             float(run.extra["contact_friction_ratio"][pushing].max()) if pushing.any() else None
         )
+    for name, reduction in PLANT_DIAGNOSTICS:
+        values = run.extra.get(name)
+        if values is not None and np.size(values) > 1:
+            summary[f"{name}_{reduction}"] = float(getattr(np, reduction)(values[1:]))
     if run.u.size:
         summary["u_abs_max"] = [float(v) for v in np.abs(run.u).max(axis=0)]
     return summary

@@ -1,0 +1,86 @@
+"""The plant protocol of the offline loop: what advances the true state under u.
+
+A `Plant` holds its own state: `reset(q, nu)` starts it from a model state (SPEC §1 order),
+`advance(u, duration)` holds the input u (SPEC §1: forces [N] on the pole's translations,
+torques [N m] conjugate to its angles) for `duration` [s] and returns a `PlantStep`: the
+model state it reaches, why it left its domain (or None) and its per-instant diagnostics.
+Two plants satisfy it: `ModelPlant` (the model `HoopPoleModel` itself, RK4) and
+`hoop_core.contact_world.plant.MujocoPlant` (MuJoCo's contact physics).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from hoop_core.integrate import rk4_advance
+from hoop_core.model import HoopPoleModel, check_vector
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """A plant's state after a reset or an advance.
+
+    q (5+m), nu (2+m): the model state (SPEC §1); violation: why the plant left its domain
+    during the advance (then q, nu are its last state inside it), None otherwise;
+    diagnostics: scalar figures of the plant at that instant, by name (units in the
+    plant's documentation; none for the model plant).
+    """
+
+    q: np.ndarray
+    nu: np.ndarray
+    violation: str | None = None
+    diagnostics: dict[str, float] = field(default_factory=dict)
+
+
+class Plant(Protocol):
+    """What `hoop_core.closed_loop.run_closed_loop` needs of a plant (module docstring).
+
+    model: the hoop-pole model whose coordinates the plant's states use.
+    """
+
+    model: HoopPoleModel
+
+    def reset(self, q: np.ndarray, nu: np.ndarray) -> PlantStep:
+        """Start from the model state (q, nu); returns the state as the plant holds it."""
+        ...
+
+    def advance(self, u: np.ndarray, duration: float) -> PlantStep:
+        """Hold u for `duration` [s] from the current state."""
+        ...
+
+
+class ModelPlant:
+    """The model as the plant: `rk4_advance` of `HoopPoleModel` in steps of at most dt [s],
+    stopping at the model's validity domain (SPEC §2)."""
+
+    def __init__(self, model: HoopPoleModel, dt: float = 1e-3) -> None:
+        if not isinstance(model, HoopPoleModel):
+            raise TypeError(f"model must be a HoopPoleModel, got {type(model).__name__}")
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be positive, got {dt}")
+        self.model = model
+        self.dt = float(dt)
+        self._state: tuple[np.ndarray, np.ndarray] | None = None
+
+    def reset(self, q: np.ndarray, nu: np.ndarray) -> PlantStep:
+        """Start from (q, nu), which must lie inside the model's domain."""
+        q, nu = self.model.check_state(q, nu)
+        violation = self.model.domain_violation(q)
+        if violation is not None:
+            raise ValueError(f"initial state outside the model's domain: {violation}")
+        self._state = (q, nu)
+        return PlantStep(q, nu)
+
+    def advance(self, u: np.ndarray, duration: float) -> PlantStep:
+        """RK4 over `duration` [s] with u held (see `rk4_advance`)."""
+        if self._state is None:
+            raise RuntimeError("reset the plant before advancing it")
+        u = check_vector(u, self.model.m, "u")
+        if not (np.isfinite(duration) and duration > 0.0):
+            raise ValueError(f"duration must be positive, got {duration}")
+        q, nu, violation = rk4_advance(self.model, *self._state, u, duration, self.dt)
+        self._state = (q, nu)
+        return PlantStep(q, nu, violation)

@@ -1,0 +1,267 @@
+"""The coupled arm + pole + hoop plant (HoopPoleModel on the TALOS arm carrier) and the
+closed loop on it (issue #5, ROS-free)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from hoop_core import HoopPoleModel, Params
+from hoop_core.arm.closed_loop import build_arm_loop, run_arm_closed_loop
+from hoop_core.arm.feasibility import (
+    ARM_SCENARIOS,
+    DEFAULT_ARM_SCENARIO,
+    DEFAULT_GRASP,
+    steady_orbit_state,
+)
+from hoop_core.arm.plant import (
+    DIAGNOSTICS,
+    TALOS_LEFT_ARM,
+    ArmCarrier,
+    arm_state,
+    joint_limit_violation,
+    real_pole_params,
+)
+from hoop_core.arm.talos import PoleMount, TalosArm, grasp_offset
+from hoop_core.integrate import simulate_passive
+from hoop_core.kinematics import contact_frame, hoop_rotation_in_pole
+
+SCENARIO = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+
+
+@pytest.fixture(scope="module")
+def arm() -> TalosArm:
+    return TalosArm(PoleMount(com_above_grasp=grasp_offset(DEFAULT_GRASP)))
+
+
+@pytest.fixture(scope="module")
+def coupled(arm: TalosArm) -> HoopPoleModel:
+    return HoopPoleModel(real_pole_params(SCENARIO.params, arm), ArmCarrier(arm))
+
+
+@pytest.fixture(scope="module")
+def orbit() -> tuple[np.ndarray, np.ndarray]:
+    """The default arm scenario's steady orbit, xy_rxry model state."""
+    return steady_orbit_state(SCENARIO)
+
+
+def random_state(model: HoopPoleModel, arm: TalosArm, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """A hoop state inside the domain on an arm near its nominal posture, with rates."""
+    q = np.concatenate([[rng.uniform(-np.pi, np.pi), rng.uniform(-0.4, 0.4),
+                         rng.uniform(-0.3, 0.3), rng.uniform(-np.pi, np.pi),
+                         rng.uniform(-0.4, 0.4)],
+                        arm.q_nominal + 0.1 * rng.standard_normal(7)])
+    nu = np.concatenate([[rng.uniform(0.5, 2.0), rng.normal()], rng.normal(size=7)])
+    return q, nu
+
+
+# ---- the coupled model -----------------------------------------------------------------
+def test_carrier_gives_the_arm_joints_and_hangs_the_contact_chain_on_the_pole_frame(
+        coupled: HoopPoleModel, arm: TalosArm) -> None:
+    assert coupled.pole_dofs == TALOS_LEFT_ARM
+    assert coupled.pole_names == arm.joint_names and (coupled.nq, coupled.nv) == (12, 9)
+    np.testing.assert_array_equal(coupled.pin_model.effortLimit[:7], arm.effort_limit)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        q, _ = random_state(coupled, arm, rng)
+        pole = arm.forward_kinematics(q[5:])
+        R_wp, o_p = coupled.pole_pose_world(q)
+        np.testing.assert_allclose(R_wp, pole.rotation, atol=1e-14)
+        np.testing.assert_allclose(o_p, pole.translation, atol=1e-14)
+        R_wh, o_h = coupled.hoop_pose_world(q)
+        frame = contact_frame(q[:5], coupled.params)
+        np.testing.assert_allclose(o_h, o_p + R_wp @ frame.o_h, atol=1e-14)
+        np.testing.assert_allclose(R_wh, R_wp @ hoop_rotation_in_pole(q[:5], coupled.params),
+                                   atol=1e-14)
+
+
+def test_hoop_rolls_without_slipping_and_without_spin_on_the_arm(
+        coupled: HoopPoleModel, arm: TalosArm) -> None:
+    """The hoop's material point at the contact is at rest relative to the pole held by
+    the moving arm; the relative angular velocity has no component along the normal."""
+    rng = np.random.default_rng(2)
+    pm, data = coupled.pin_model, coupled.pin_data
+    hoop, phi = pm.getJointId("gamma"), pm.getJointId("phi")
+    pole = pm.getJointId("arm_left_7_joint")
+    for _ in range(10):
+        q, nu = random_state(coupled, arm, rng)
+        q_pin = q[coupled._pin_from_q]
+        pin.forwardKinematics(pm, data, q_pin, coupled.qdot(q, nu)[coupled._pin_from_q])
+        rel = pin.getVelocity(pm, data, hoop, pin.WORLD) - pin.getVelocity(
+            pm, data, pole, pin.WORLD)
+        contact = data.oMi[phi]
+        scale = 1.0 + np.linalg.norm(nu)
+        assert np.linalg.norm(rel.linear + np.cross(rel.angular, contact.translation)) < (
+            1e-12 * scale)
+        assert abs(rel.angular @ contact.rotation[:, 0]) < 1e-12 * scale
+
+
+def test_energy_is_conserved_with_zero_torque(coupled: HoopPoleModel, arm: TalosArm,
+                                              orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    """From the steady orbit with tau = 0 (joint limits ignored) the arm falls: 0.15 s
+    at 1 ms RK4 (the wrist then at 10 rad/s) keeps the total energy to 1e-8; halving the
+    step divides the drift by about 16."""
+    q_arm, v_arm = arm_state(arm, orbit[0][5:], orbit[1][2:])
+    q0 = np.concatenate([orbit[0][:5], q_arm])
+    nu0 = np.concatenate([orbit[1][:2], v_arm])
+    e0 = coupled.energy(q0, nu0)
+    drifts = []
+    for dt in (2e-3, 1e-3):
+        run = simulate_passive(coupled, q0, nu0, duration=0.15, dt=dt)
+        assert run.stop_reason == "completed"
+        energy = np.array([coupled.energy(q, nu) for q, nu in zip(run.q, run.nu, strict=True)])
+        drifts.append(np.abs(energy - e0).max())
+    assert np.abs(run.nu[:, 2:]).max() > 5.0  # the arm really falls
+    assert drifts[1] / abs(e0) < 1e-8
+    assert 12.0 < drifts[0] / drifts[1] < 20.0
+
+
+def test_arm_block_is_the_arm_and_pole_when_the_hoop_vanishes(arm: TalosArm) -> None:
+    """m_h = 1e-9: the pole block of the reduced dynamics is TalosArm's (crba, nle, aba),
+    up to the vanishing hoop's own load (1e-9 kg at up to ~600 m/s^2 here)."""
+    model = HoopPoleModel(real_pole_params(SCENARIO.params.with_changes(m_h=1e-9), arm),
+                          ArmCarrier(arm))
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, nu = random_state(model, arm, rng)
+        tau = rng.normal(size=7) * 5.0
+        _, _, T_h, M_p, c_p = model.terms(q, nu)
+        q_arm, v_arm = q[5:], nu[2:]
+        np.testing.assert_allclose(M_p, pin.crba(arm.model, arm.data, q_arm), atol=1e-8)
+        np.testing.assert_allclose(c_p, pin.nonLinearEffects(arm.model, arm.data, q_arm, v_arm),
+                                   atol=1e-6)
+        assert np.abs(T_h).max() < 1e-8
+        np.testing.assert_allclose(model.forward_dynamics(q, nu, tau)[2:],
+                                   arm.forward_dynamics(q_arm, v_arm, tau), rtol=1e-6, atol=1e-5)
+
+
+def test_coupled_motion_is_the_arm_under_the_hoops_wrench(coupled: HoopPoleModel,
+                                                          arm: TalosArm) -> None:
+    """Newton-Euler on the arm alone: its ABA under the torques and the hoop's wrench on
+    the pole (the wrist F/T reading, hoop_wrench_on_pole) gives the coupled model's joint
+    accelerations."""
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q, nu = random_state(coupled, arm, rng)
+        tau = arm.gravity_torque(q[5:]) + rng.normal(size=7)
+        nu_dot = coupled.forward_dynamics(q, nu, tau)
+        wrench = coupled.hoop_wrench_on_pole(q, nu, nu_dot)
+        np.testing.assert_allclose(arm.forward_dynamics(q[5:], nu[2:], tau, wrench), nu_dot[2:],
+                                   rtol=1e-9, atol=1e-9)
+        force = -coupled.contact_wrench(q, nu, nu_dot).force_world
+        np.testing.assert_allclose(wrench[:3], force, atol=1e-12)
+
+
+def test_carrier_needs_the_mounted_pole_in_the_params(arm: TalosArm) -> None:
+    with pytest.raises(ValueError, match=r"params.m_p"):
+        HoopPoleModel(SCENARIO.params, ArmCarrier(arm))
+    with pytest.raises(ValueError, match=r"params.r_p"):
+        HoopPoleModel(real_pole_params(SCENARIO.params, arm).with_changes(r_p=0.03),
+                      ArmCarrier(arm))
+
+
+# ---- the map between the model's pole and the arm ----------------------------------
+def test_arm_state_puts_the_pole_at_the_model_coordinates(
+        arm: TalosArm, orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    q_p, qp_dot = orbit[0][5:], orbit[1][2:]
+    q, v = arm_state(arm, q_p, qp_dot)
+    pole = arm.pole_state(q, v)
+    np.testing.assert_allclose(pole.q_p, q_p, atol=1e-9)
+    np.testing.assert_allclose(pole.qp_dot, qp_dot, atol=1e-9)
+    np.testing.assert_allclose(pole.residual, 0.0, atol=1e-9)
+    np.testing.assert_allclose(pole.residual_dot, 0.0, atol=1e-9)
+    with pytest.raises(ValueError, match="not reached"):
+        arm_state(arm, np.array([2.0, 0.0, 0.0, 0.0]), np.zeros(4))
+
+
+def test_joint_limit_violations_name_the_joint(arm: TalosArm) -> None:
+    assert joint_limit_violation(arm, arm.q_nominal, np.zeros(7)) is None
+    q, v = arm.q_nominal.copy(), np.zeros(7)
+    q[6] = arm.lower[6] - 0.01
+    v[5] = 1.1 * arm.velocity_limit[5]
+    message = joint_limit_violation(arm, q, v)
+    assert "arm_left_7_joint at" in message and "arm_left_6_joint at" in message
+    assert "rad/s" in message
+
+
+# ---- the closed loop ---------------------------------------------------------------
+def test_short_closed_loop_on_the_arm_from_the_steady_orbit(
+        orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    result = run_arm_closed_loop(SCENARIO, duration=1.5, start=orbit)
+    run, log, arm = result.run, result.log, result.arm
+    assert run.stop_reason == "completed"
+    np.testing.assert_allclose(run.q[0], orbit[0], atol=1e-9)  # read back by kinematics
+    assert np.abs(run.q[:, 2] - SCENARIO.z_od).max() < 2e-3
+    assert np.abs(run.nu[:, 0] - SCENARIO.gamma_dot_d).max() < 5e-3
+    assert np.abs(run.q[:, 1]).max() < 5e-3  # psi
+    usage = result.usage()
+    assert usage.peak_velocity_ratio < 1.0 and usage.peak_effort_ratio <= 1.0
+    assert usage.limit_margin.min() > 0.0
+    assert np.all((log.q >= arm.lower) & (log.q <= arm.upper))
+    assert np.abs(run.extra["arm_residual_z"]).max() < 1e-4
+    assert np.abs(run.extra["arm_residual_alpha3"]).max() < 5e-3
+    assert np.nanmin(run.extra["arm_contact_normal"]) > 0.0
+    # saturation is counted consistently (none expected on the default scenario)
+    assert result.saturated_steps == int(log.saturated.any(axis=1).sum())
+    np.testing.assert_array_equal(result.saturated_joint_steps, log.saturated.sum(axis=0))
+    assert log.tau.shape == (300, 7) and log.q.shape == (301, 7)
+    assert result.summary()["stop_reason"] == "completed"
+
+
+def test_first_reading_is_the_wrench_of_the_first_torque(
+        orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    """The F/T reading the first torques use is the one those torques cause (fixed point)."""
+    plant, controller = build_arm_loop(SCENARIO)
+    step = plant.reset(*orbit)
+    assert set(step.diagnostics) == set(DIAGNOSTICS)
+    q, nu = plant.state
+    u = controller.step(0.0, step.q, step.nu).u
+    plant.advance(u, SCENARIO.control_period)
+    log = plant.log()
+    expected = plant.coupled.hoop_wrench_on_pole(
+        q, nu, plant.coupled.forward_dynamics(q, nu, log.tau[0]))
+    np.testing.assert_allclose(log.wrist_wrench[0], expected, rtol=1e-4, atol=1e-5)
+
+
+def test_saturation_is_counted_and_a_joint_limit_stops_the_plant(
+        orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    """A huge u saturates the torques (counted) and throws the wrist past its velocity
+    limit within the period: the step says which joint, and keeps the last valid state."""
+    plant, _ = build_arm_loop(SCENARIO)
+    start = plant.reset(*orbit)
+    step = plant.advance(np.array([2000.0, 0.0, 0.0, 0.0]), SCENARIO.control_period)
+    assert step.violation.startswith("joint limit: arm_left_5_joint at")
+    np.testing.assert_allclose(step.q, start.q, atol=1e-12)
+    with pytest.raises(RuntimeError, match="stopped"):
+        plant.advance(np.zeros(4), SCENARIO.control_period)
+    assert step.diagnostics["arm_saturated_joints"] >= 1
+    assert step.diagnostics["arm_peak_effort_ratio"] > 1.0
+    assert plant.shaping.saturated_steps == 1
+    assert np.all(np.abs(plant.log().tau[0]) <= plant.arm.effort_limit)
+
+
+def test_bad_inputs_are_rejected(orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    plant, _ = build_arm_loop(SCENARIO)
+    with pytest.raises(RuntimeError, match="reset"):
+        plant.advance(np.zeros(4), 0.005)
+    q0, nu0 = orbit
+    plant.reset(q0, nu0)
+    for u, match in ((np.zeros(7), "u must have"), (np.full(4, math.nan), "u contains")):
+        with pytest.raises(ValueError, match=match):
+            plant.advance(u, 0.005)
+    with pytest.raises(ValueError, match="duration"):
+        plant.advance(np.zeros(4), 0.0)
+    outside = q0.copy()
+    outside[2] = 0.5  # past the pole's upper end
+    with pytest.raises(ValueError, match="domain"):
+        plant.reset(outside, nu0)
+    with pytest.raises(ValueError, match="q must have"):
+        plant.reset(np.zeros(12), np.zeros(9))
+    with pytest.raises(ValueError, match="unknown arm scenario"):
+        run_arm_closed_loop("nope", duration=0.1, start=orbit)
+    with pytest.raises(ValueError, match="dt"):
+        type(plant)(Params.paper(), plant.shaping, dt=0.0)
