@@ -11,11 +11,14 @@ Subscriptions are raw (no deserialization) with graph.RECORDER_QOS. A topic's ch
 created on its first message, with the QoS profiles its publishers offer at that moment
 (rosbag2 records those too); topics that got no message are listed with count 0.
 
-Times: log time = receive time on the node's clock, i.e. sim time under
-``use_sim_time:=true`` (as ``ros2 bag record --use-sim-time``; messages before the first
-/clock get log time 0, the sim start), wall time otherwise. Publish time = the DDS source
-timestamp (wall). Sequence = the publisher's sequence number (low 32 bits). Two lockstep
-runs give identical payloads; their log times may differ by the /clock delivery order.
+Times: log time = the message's own stamp for the types that begin with one (a Header,
+or rosgraph_msgs/Clock: STAMPED_TYPES), read from the CDR bytes without deserializing;
+otherwise receive time on the node's clock, i.e. sim time under ``use_sim_time:=true``
+(as ``ros2 bag record --use-sim-time``; messages before the first /clock get log time 0),
+wall time otherwise. Receive time alone lags sim time when the recorder falls behind a
+lockstep run, which would make ``ros2 bag play`` and Foxglove show wrong timing. Publish
+time = the DDS source timestamp (wall). Sequence = the publisher's sequence number (low
+32 bits). Two lockstep runs give identical payloads.
 
 SIGINT / SIGTERM stop the node: it takes the messages that have already arrived, then
 finishes the bag (summary, metadata.yaml). After a SIGKILL, ``hoop-bag recover`` restores
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import functools
 import signal
+import struct
 import sys
 import threading
 from collections.abc import Sequence
@@ -70,6 +74,27 @@ def parse_topics(entries: Sequence[str]) -> dict[str, str]:
 def default_output() -> Path:
     """``hoop_YYYY_MM_DD-HH_MM_SS`` (UTC) in the working directory, like rosbag2's names."""
     return Path(f"hoop_{datetime.now(tz=UTC):%Y_%m_%d-%H_%M_%S}")
+
+
+
+# Types whose serialized form begins with a builtin_interfaces/Time (header.stamp, clock).
+STAMPED_TYPES = frozenset({
+    "rosgraph_msgs/msg/Clock", "sensor_msgs/msg/JointState", "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/PoseWithCovarianceStamped", "geometry_msgs/msg/WrenchStamped",
+    "diagnostic_msgs/msg/DiagnosticArray",
+})
+
+
+def stamp_ns_of(type_name: str, data: bytes) -> int | None:
+    """The leading stamp [ns] of a CDR message of a STAMPED_TYPES type, else None.
+
+    CDR: a 4-byte encapsulation header (byte 1: 1 little-endian, 0 big-endian), then
+    int32 sec and uint32 nanosec.
+    """
+    if type_name not in STAMPED_TYPES or len(data) < 12:
+        return None
+    sec, nanosec = struct.unpack("<iI" if data[1] == 1 else ">iI", data[4:12])
+    return max(0, sec * 1_000_000_000 + nanosec)
 
 
 class Recorder(Node):
@@ -117,6 +142,9 @@ class Recorder(Node):
 
     def _record(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         type_name = self.topics[topic]
+        log_time_ns = stamp_ns_of(type_name, data)
+        if log_time_ns is None:
+            log_time_ns = self.get_clock().now().nanoseconds
         if not self.writer.has_topic(topic):
             offered = [p.qos_profile for p in self.get_publishers_info_by_topic(topic)]
             self.writer.add_topic(topic, type_name, [profile_to_dict(q) for q in offered])
@@ -124,7 +152,7 @@ class Recorder(Node):
             topic,
             type_name,
             data,
-            log_time_ns=self.get_clock().now().nanoseconds,
+            log_time_ns=log_time_ns,
             publish_time_ns=info["source_timestamp"],
             sequence=info.get("publication_sequence_number") or 0,
         )
