@@ -20,6 +20,10 @@ setup(
         "console_scripts": [
             "hoop_recorder = hoop_bringup.recorder:main",
             "hoop-bag = hoop_bringup.bag.cli:main",
+            "hoop-launch = hoop_bringup.launch:main",
+            "hoop-report = hoop_bringup.report:main",
+            "hoop-replay = hoop_bringup.replay:main",
+            "hoop-regression = hoop_bringup.regression:main",
         ],
     },
 )

@@ -20,7 +20,6 @@ setup(
     description="Controller node for the robotic hula-hoop (estimator, NPFL + periodic LQR).",
     license="BSD-3-Clause",
     entry_points={
-        # Node authors: add "name = hoop_control.module:main" entries here.
-        "console_scripts": [],
+        "console_scripts": ["hoop_control = hoop_control.control_node:main"],
     },
 )

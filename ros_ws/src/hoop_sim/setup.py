@@ -20,7 +20,6 @@ setup(
     description="Simulator node for the robotic hula-hoop (hoop-pole plant, /clock, ground truth).",
     license="BSD-3-Clause",
     entry_points={
-        # Node authors: add "name = hoop_sim.module:main" entries here.
-        "console_scripts": [],
+        "console_scripts": ["hoop_sim = hoop_sim.sim_node:main"],
     },
 )

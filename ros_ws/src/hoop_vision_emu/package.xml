@@ -15,7 +15,10 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>hoop_core</exec_depend>
+  <!-- hoop_control.msg_conv / node_support: the graph's shared message conversion and node support -->
+  <exec_depend>hoop_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -20,7 +20,6 @@ setup(
     description="Vision emulator node for the robotic hula-hoop (50 Hz noisy hoop pose).",
     license="BSD-3-Clause",
     entry_points={
-        # Node authors: add "name = hoop_vision_emu.module:main" entries here.
-        "console_scripts": [],
+        "console_scripts": ["hoop_vision_emu = hoop_vision_emu.vision_node:main"],
     },
 )

@@ -1,7 +1,15 @@
-# Default ROS 2 parameters of the hoop_control node(s), for --ros-args --params-file.
-# Placeholder: the node owner fills it in (one "<node_name>: ros__parameters:" block per node).
-# Installed to share/hoop_control/config/ (colcon build, and the .venv by scripts/setup.sh).
-# SPEC section 6: every node runs on sim time.
+# Parameters of the hoop_control node (its graph-wide ones are in graph.yaml).
+# The block is /** (not hoop_control:) so that a command-line -p overrides it: rcl lets a
+# node-named block of a params file win over -p, which applies to /**. Only the hoop_control
+# node loads this file.
 /**:
   ros__parameters:
-    use_sim_time: true
+    estimator: truth_samples    # truth_samples (the true hoop state at the vision instants) | camera (later)
+    controller: default         # default (working law, SPEC section 7) | paper (as printed)
+    nullspace: true             # false: plain NPFL (u_q = 0)
+    gamma_dot_d: 0.0            # rad/s; 0 = the paper's 4 pi r_p / l_h
+    z_od: 0.3                   # m
+    input_timeout: 10.0         # s (wall), lockstep: wait for a missing input of a tick
+    # Start-up handshake: subscribe to the states only once the commands reach hoop_sim
+    # and the recorder, and the estimate the recorder.
+    wait_for_subscribers: "/pole/effort_cmd:2 /hoop/contact_state:1"

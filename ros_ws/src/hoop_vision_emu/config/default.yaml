@@ -1,7 +1,12 @@
-# Default ROS 2 parameters of the hoop_vision_emu node(s), for --ros-args --params-file.
-# Placeholder: the node owner fills it in (one "<node_name>: ros__parameters:" block per node).
-# Installed to share/hoop_vision_emu/config/ (colcon build, and the .venv by scripts/setup.sh).
-# SPEC section 6: every node runs on sim time.
+# Parameters of the hoop_vision_emu node (its graph-wide ones are in hoop_control's graph.yaml).
+# The block is /** (not hoop_vision_emu:) so that a command-line -p overrides it: rcl lets a
+# node-named block of a params file win over -p, which applies to /**. Only the hoop_vision_emu
+# node loads this file.
 /**:
   ros__parameters:
-    use_sim_time: true
+    position_stddev: 0.001      # m, in the covariance (and the noise, if on)
+    orientation_stddev: 0.01    # rad
+    noise: false                # add Gaussian errors to the truth
+    seed: 0                     # seed of the noise
+    # Start-up handshake: subscribe to the truth only once the recorder gets the estimates.
+    wait_for_subscribers: "/hoop/pose_estimate:1"

@@ -1,0 +1,88 @@
+"""Benchmark of the ROS graph (hoop_sim, hoop_control, hoop_vision_emu, hoop_recorder) run
+by hoop-launch on the paper's scenario.
+
+  * lockstep: the real-time factor of the whole graph (sim time / wall time while ticking,
+    as hoop_sim measures it), over --lockstep-duration of sim time (default 20 s), and
+    the wall time of the whole launch (start-up and shut-down included);
+  * realtime at 200 Hz: hoop_sim's tick period jitter (period - 5 ms) p1 / p50 / p99, the
+    missed-tick fraction (timer periods skipped), the held-tick fraction (ticks
+    integrated with a held command) and the late commands, over --realtime-duration
+    (default 60 s).
+
+Goals: lockstep real-time factor >= 2; realtime jitter p99 < 1 ms, < 0.5 % missed ticks.
+Each run gets a DDS domain of its own; the run folders go to --out (default a temporary
+folder). Figures depend on the machine and its load.
+
+Run: /tmp/v311/bin/python bench/bench_graph.py [--lockstep-duration S]
+     [--realtime-duration S] [--repeat N] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+LOCKSTEP_GOAL_RTF = 2.0
+JITTER_GOAL_MS = 1.0
+MISSED_GOAL = 0.005
+
+
+def launch(out: Path, domain_id: int, *args: str) -> tuple[dict, float]:
+    """Run hoop-launch; (summary.json, wall time of the launch [s])."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    started = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "hoop_bringup.launch", "--quiet", "--out",
+                           str(out), *args], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - started
+    if proc.returncode != 0:
+        sys.exit(f"hoop-launch failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return json.loads((out / "summary.json").read_text()), wall
+
+
+def main() -> None:
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--lockstep-duration", type=float, default=20.0)
+    parser.add_argument("--realtime-duration", type=float, default=60.0)
+    parser.add_argument("--repeat", type=int, default=1, help="lockstep runs")
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    out = args.out or Path(tempfile.mkdtemp(prefix="bench_graph_"))
+    domain = 150 + os.getpid() % 50
+
+    print(f"lockstep, {args.lockstep_duration:g} s of sim time (run folders in {out}):")
+    for i in range(args.repeat):
+        summary, wall = launch(out / f"lockstep{i}", domain, "--mode", "lockstep",
+                               "--duration", str(args.lockstep_duration))
+        rtf = summary["realtime_factor"]
+        print(f"  real-time factor {rtf:5.2f} (goal >= {LOCKSTEP_GOAL_RTF:g})   "
+              f"command wait p50 {summary['command_wait_ms_p50']:.3f} ms, "
+              f"p99 {summary['command_wait_ms_p99']:.3f} ms   launch wall time {wall:5.1f} s "
+              f"({summary['stop_reason']})")
+
+    print(f"realtime, 200 Hz, {args.realtime_duration:g} s:")
+    summary, wall = launch(out / "realtime", domain + 1, "--mode", "realtime", "--duration",
+                           str(args.realtime_duration))
+    periods = summary["timer_periods"]
+    missed = summary["missed_ticks"] / max(periods, 1)
+    held = summary["held_ticks"] / max(periods, 1)
+    print(f"  tick period jitter [ms]: p1 {summary['tick_jitter_ms_p1']:+.3f}  "
+          f"p50 {summary['tick_jitter_ms_p50']:+.3f}  p99 {summary['tick_jitter_ms_p99']:+.3f}"
+          f"  (goal p99 < {JITTER_GOAL_MS:g} ms)")
+    print(f"  missed ticks {summary['missed_ticks']:.0f} of {periods:.0f} "
+          f"({100 * missed:.2f} %, goal < {100 * MISSED_GOAL:g} %)")
+    print(f"  held ticks {summary['held_ticks']:.0f} ({100 * held:.2f} %), late commands "
+          f"{summary['late_commands']:.0f}; real-time factor {summary['realtime_factor']:.3f}; "
+          f"{summary['stop_reason']}")
+
+
+if __name__ == "__main__":
+    main()

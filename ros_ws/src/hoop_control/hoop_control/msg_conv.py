@@ -1,0 +1,194 @@
+"""ROS messages <-> numpy for the hoop graph (SPEC §6): the one conversion module that
+hoop_sim, hoop_control and hoop_vision_emu share (they depend on hoop_control for it).
+
+Conventions: arrays are float64; times are integer nanoseconds of sim time (a
+builtin_interfaces/Time, exact for every control tick k T when T is a whole number of
+ns); poses are (R, p) with R a 3x3 rotation matrix from the body frame to `world` and p
+the body origin in `world` [m]. A float64 survives the CDR round trip exactly, so
+whatever one node publishes the next one reads back bit for bit.
+
+Topic names and the publisher QoS of SPEC §6 are here too: hoop_bringup.graph holds the
+same contract for the recorder (hoop_bringup is not a dependency of the node packages);
+tests/ros/test_graph_contract.py checks that the two agree.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose, PoseStamped, PoseWithCovarianceStamped
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+WORLD_FRAME = "world"
+
+CLOCK = "/clock"
+POLE_JOINT_STATES = "/pole/joint_states"
+HOOP_POSE_TRUTH = "/hoop/pose_truth"
+HOOP_CONTACT_STATE_TRUTH = "/hoop/contact_state_truth"
+HOOP_POSE_ESTIMATE = "/hoop/pose_estimate"
+HOOP_CONTACT_STATE = "/hoop/contact_state"
+POLE_EFFORT_CMD = "/pole/effort_cmd"
+HOOP_MARKERS = "/hoop/markers"
+DIAGNOSTICS = "/diagnostics"
+
+# Reliable, keep last 1000, volatile: every publisher of the graph (hoop_bringup.graph's
+# PUBLISHER_QOS). Subscriptions use the same profile: reliable, so that lockstep loses no
+# command, and deep, so that a slow callback does not drop samples.
+GRAPH_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+NS_PER_S = 1_000_000_000
+
+
+class MessageError(ValueError):
+    """A message that does not fit the graph contract (names, sizes, non-finite values)."""
+
+
+# ---- times ------------------------------------------------------------------------------
+def stamp(time_ns: int) -> Time:
+    """builtin_interfaces/Time of a time [ns] (non-negative)."""
+    sec, nanosec = divmod(int(time_ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_ns(time: Time) -> int:
+    """Time [ns] of a builtin_interfaces/Time."""
+    return time.sec * NS_PER_S + time.nanosec
+
+
+def period_ns(period_s: float, name: str) -> int:
+    """A period [s] as a whole number of ns; raises ValueError if it is not one."""
+    ns = round(period_s * NS_PER_S)
+    if ns <= 0 or abs(ns - period_s * NS_PER_S) > 1e-3:
+        raise ValueError(f"{name} = {period_s} s is not a positive whole number of ns")
+    return ns
+
+
+# ---- joint states -------------------------------------------------------------------------
+def joint_state(
+    time_ns: int,
+    names: Sequence[str],
+    position: np.ndarray | None = None,
+    velocity: np.ndarray | None = None,
+    effort: np.ndarray | None = None,
+) -> JointState:
+    """A JointState stamped time_ns [ns] with the given arrays (in the order of names)."""
+    msg = JointState()
+    msg.header.stamp = stamp(time_ns)
+    msg.name = list(names)
+    if position is not None:
+        msg.position = position.tolist()
+    if velocity is not None:
+        msg.velocity = velocity.tolist()
+    if effort is not None:
+        msg.effort = effort.tolist()
+    return msg
+
+
+def joint_arrays(
+    msg: JointState, names: Sequence[str], fields: Sequence[str], topic: str
+) -> list[np.ndarray]:
+    """The arrays `fields` (position, velocity, effort) of msg, ordered as names.
+
+    The message must name exactly these joints (in any order) and carry finite values of
+    the right size in each requested field; raises MessageError naming the topic.
+    """
+    got = list(msg.name)
+    if got == list(names):
+        order = None
+    else:
+        if sorted(got) != sorted(names):
+            raise MessageError(f"{topic}: joint names {got}, expected {list(names)}")
+        order = [got.index(n) for n in names]
+    arrays = []
+    for field in fields:
+        values = np.array(getattr(msg, field), dtype=float)
+        if values.shape != (len(names),):
+            raise MessageError(
+                f"{topic}: {field} has {values.size} values for {len(names)} joints"
+            )
+        if not np.isfinite(values).all():
+            raise MessageError(f"{topic}: non-finite {field} {values.tolist()}")
+        arrays.append(values if order is None else values[order])
+    return arrays
+
+
+# ---- poses ------------------------------------------------------------------------------------
+def quaternion_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method)."""
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        q = [(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s]
+    quat = np.array(q)
+    quat /= np.linalg.norm(quat)
+    return -quat if quat[3] < 0.0 else quat
+
+
+def matrix_from_quaternion(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a quaternion (x, y, z, w) (normalized first)."""
+    x, y, z, w = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def fill_pose(pose: Pose, R: np.ndarray, p: np.ndarray) -> Pose:
+    """Set a geometry_msgs/Pose from (R, p); returns it."""
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in quaternion_from_matrix(R))
+    return pose
+
+
+def pose_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """(R, p) of a geometry_msgs/Pose; raises MessageError on non-finite or zero values."""
+    p = np.array([pose.position.x, pose.position.y, pose.position.z])
+    o = pose.orientation
+    quat = np.array([o.x, o.y, o.z, o.w])
+    if not (np.isfinite(p).all() and np.isfinite(quat).all() and np.linalg.norm(quat) > 0.5):
+        raise MessageError(f"invalid pose: position {p.tolist()}, quaternion {quat.tolist()}")
+    return matrix_from_quaternion(quat), p
+
+
+def pose_stamped(time_ns: int, R: np.ndarray, p: np.ndarray) -> PoseStamped:
+    """PoseStamped in `world` stamped time_ns [ns]."""
+    msg = PoseStamped()
+    msg.header.stamp = stamp(time_ns)
+    msg.header.frame_id = WORLD_FRAME
+    fill_pose(msg.pose, R, p)
+    return msg
+
+
+def pose_with_covariance(
+    time_ns: int, R: np.ndarray, p: np.ndarray, covariance: np.ndarray
+) -> PoseWithCovarianceStamped:
+    """PoseWithCovarianceStamped in `world`; covariance 6x6 over (x, y, z, rot x, y, z)
+    [m^2, rad^2], the rotation part about the world axes as in REP 103 / geometry_msgs."""
+    msg = PoseWithCovarianceStamped()
+    msg.header.stamp = stamp(time_ns)
+    msg.header.frame_id = WORLD_FRAME
+    fill_pose(msg.pose.pose, R, p)
+    msg.pose.covariance = np.asarray(covariance, dtype=float).reshape(36).tolist()
+    return msg

@@ -1,0 +1,420 @@
+"""``hoop_sim``: the plant (ideal pole, SPEC §1-§2) integrated with hoop_core; owns /clock.
+
+Publishes at every control tick k (sim time t_k = k T, stamps exact in ns):
+/pole/joint_states (q_p, qp_dot), /hoop/contact_state_truth (q_c and its rates),
+/hoop/pose_truth (hoop centre and orientation in `world`), /hoop/markers (every
+marker_period), then /clock = t_k. Applies /pole/effort_cmd (u on the joint names of q_p)
+over [t_k, t_k+1] with u held: the plant is hoop_core.plant.ModelPlant (the model, RK4
+steps of at most plant_dt), as in hoop_core.closed_loop.
+
+Clock modes (parameter `mode`):
+- lockstep: the plant advances one period only once the command stamped t_k has arrived,
+  and the next state goes out at once: the run is deterministic and as fast as the graph
+  allows. A command missing for command_timeout (wall) ends the node with exit code 1.
+- realtime: a wall-clock timer paces the ticks at control_period / real_time_factor and
+  publishes the state of each tick on time. The plant integrates [t_k, t_k+1] as soon as
+  the command stamped t_k arrives; if it has not arrived by the next timer tick, the
+  plant integrates then with the last command held (counted: held ticks; a command that
+  comes after its tick is counted late). Tick period jitter and missed timer periods are
+  measured and reported.
+
+Before the first tick the node waits for the subscribers named in wait_for_subscribers
+(the controller, the vision node, the recorder): nothing is lost at the start. The run ends
+after `duration` with the final state and its command (stop_reason `completed`), when the
+plant leaves its domain (`plant: ...`), or when hoop_control reports a stop_reason on
+/diagnostics (`controller: ...`); the node then publishes its final diagnostics (with
+stop_reason) and exits 0.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from hoop_control.msg_conv import (
+    CLOCK,
+    DIAGNOSTICS,
+    HOOP_CONTACT_STATE_TRUTH,
+    HOOP_MARKERS,
+    HOOP_POSE_TRUTH,
+    POLE_EFFORT_CMD,
+    POLE_JOINT_STATES,
+    MessageError,
+    joint_arrays,
+    joint_state,
+    period_ns,
+    pose_stamped,
+    stamp,
+    stamp_ns,
+)
+from hoop_control.node_support import (
+    CONTROL_PERIOD_SPEC,
+    ERROR,
+    MODE_SPEC,
+    OK,
+    POLE_DOFS_SPEC,
+    REAL_TIME_FACTOR_SPEC,
+    WARN,
+    GraphNode,
+    Histogram,
+    ParamSpec,
+    run_node,
+)
+from hoop_core.integrate import COMPLETED
+from hoop_core.model import HoopPoleModel
+from hoop_core.params import CONTACT_COORDS, Params
+from hoop_core.plant import ModelPlant, PlantStep
+from hoop_core.scenario import initial_state, parse_assignments
+from hoop_sim.markers import SceneMarkers
+
+NODE_NAME = "hoop_sim"
+CONTROLLER_NODE = "hoop_control"  # whose stop_reason on /diagnostics ends the run
+PLANTS = ("ideal", "talos_arm")
+_WATCHDOG_PERIOD_S = 0.05
+_MISSED_TICK_RATIO = 1.5  # a timer period this many times the nominal one skipped ticks
+_HISTOGRAM_BIN_NS = 10_000  # 10 us bins of the timing statistics
+_JITTER_HISTOGRAM_NS = 50_000_000  # tick period jitter counted within +-50 ms
+_WAIT_HISTOGRAM_NS = 100_000_000  # lockstep command waits counted up to 100 ms
+
+PLANT_SPEC = ParamSpec("plant", Parameter.Type.STRING,
+                       "plant: the ideal pole, or the TALOS arm holding it (later issue)",
+                       choices=PLANTS)
+INITIAL_STATE_SPEC = ParamSpec(
+    "initial_state", Parameter.Type.STRING,
+    "overrides NAME=VALUE (space separated) of the paper's initial state (SPEC section 4); "
+    "names: gamma psi z_o theta phi, the pole coordinates, gamma_dot psi_dot, <pole>_dot")
+PLANT_DT_SPEC = ParamSpec("plant_dt", Parameter.Type.DOUBLE,
+                          "RK4 step of the plant (at most control_period)", "s", 1e-6, 1.0)
+SPECS = (
+    MODE_SPEC,
+    PLANT_SPEC,
+    POLE_DOFS_SPEC,
+    CONTROL_PERIOD_SPEC,
+    PLANT_DT_SPEC,
+    ParamSpec("duration", Parameter.Type.DOUBLE, "sim time to run, 0 = until stopped", "s",
+              0.0, 1e6),
+    REAL_TIME_FACTOR_SPEC,
+    ParamSpec("command_timeout", Parameter.Type.DOUBLE,
+              "lockstep: wall time to wait for the command of a tick", "s", 0.01, 3600.0),
+    INITIAL_STATE_SPEC,
+    ParamSpec("marker_period", Parameter.Type.DOUBLE,
+              "sim-time period of /hoop/markers (50 Hz or less)", "s", 0.02, 3600.0),
+)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """The checked parameters of hoop_sim (ROS-free: the launcher checks with it too)."""
+
+    mode: str
+    model: HoopPoleModel
+    q0: np.ndarray
+    nu0: np.ndarray
+    control_period: float
+    period_ns: int
+    plant_dt: float
+    n_ticks: int | None  # None: until stopped
+    real_time_factor: float
+    command_timeout: float
+    marker_ticks: int
+
+    @classmethod
+    def from_params(cls, values: dict) -> SimSettings:
+        """Settings from checked parameter values; raises ParameterError (ValueError)."""
+        if values["plant"] != "ideal":
+            raise PLANT_SPEC.not_implemented(values["plant"], "ideal")
+        T = values["control_period"]
+        try:
+            ns = period_ns(T, "control_period")
+        except ValueError as exc:
+            raise CONTROL_PERIOD_SPEC.error(str(exc)) from None
+        if values["plant_dt"] > T:
+            raise PLANT_DT_SPEC.error(
+                f"{values['plant_dt']} s exceeds control_period ({T} s)"
+            )
+        model = HoopPoleModel(Params.paper(), values["pole_dofs"])
+        try:
+            overrides = parse_assignments(values["initial_state"].replace(",", " ").split())
+            q0, nu0 = initial_state(model, overrides)
+        except ValueError as exc:
+            raise INITIAL_STATE_SPEC.error(str(exc)) from None
+        duration = values["duration"]
+        return cls(
+            mode=values["mode"], model=model, q0=q0, nu0=nu0, control_period=T, period_ns=ns,
+            plant_dt=values["plant_dt"],
+            n_ticks=round(duration / T) if duration > 0.0 else None,
+            real_time_factor=values["real_time_factor"],
+            command_timeout=values["command_timeout"],
+            marker_ticks=max(1, round(values["marker_period"] / T)),
+        )
+
+
+class SimNode(GraphNode):
+    """The plant node (module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME, SPECS)
+        self.settings = s = SimSettings.from_params(self.params)
+        self.model = s.model
+        self.plant = ModelPlant(self.model, s.plant_dt)
+        step = self.plant.reset(s.q0, s.nu0)
+        self.q, self.nu = step.q, step.nu
+        self._plant_diagnostics = step.diagnostics
+        self.u = np.zeros(self.model.m)  # the command applied last (held in realtime)
+        self.k = 0  # tick of the published state
+        self.stop_reason: str | None = None
+        self._pole_names = self.model.pole_names
+        self._pub_pole = self.graph_publisher(JointState, POLE_JOINT_STATES)
+        self._pub_contact = self.graph_publisher(JointState, HOOP_CONTACT_STATE_TRUTH)
+        self._pub_pose = self.graph_publisher(PoseStamped, HOOP_POSE_TRUTH)
+        self._pub_markers = self.graph_publisher(MarkerArray, HOOP_MARKERS)
+        self._markers = SceneMarkers(self.model)
+        self._pub_clock = self.graph_publisher(Clock, CLOCK)
+        self.graph_subscription(JointState, POLE_EFFORT_CMD, self._on_command)
+        self.graph_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics)
+        self._started_ns: int | None = None
+        self._tick_timer = None
+        # Monitoring over the run: theta_dot; lockstep command waits; realtime timing.
+        self._theta_dot = math.nan
+        self._theta_dot_min = math.inf
+        self._window = (0, 0)  # (wall ns, tick) at the last diagnostics
+        self._command_waits = Histogram(0, _WAIT_HISTOGRAM_NS, _HISTOGRAM_BIN_NS)
+        self._awaiting_since_ns = 0
+        self._stale_commands = 0
+        self._latest_command_ns = -1
+        self._latest_command = self.u
+        self._next: PlantStep | None = None  # realtime: the state of tick k + 1, integrated
+        self._held_ticks = 0
+        self._first_held_tick: int | None = None
+        self._late_commands = 0
+        self._last_timer_ns: int | None = None
+        self._timer_periods = 0
+        self._jitter = Histogram(-_JITTER_HISTOGRAM_NS, _JITTER_HISTOGRAM_NS, _HISTOGRAM_BIN_NS)
+        self._missed_ticks = 0
+        self.start_when_subscribed(self._start)
+
+    # ---- ticking ----------------------------------------------------------------------------
+    def _start(self) -> None:
+        s = self.settings
+        self._started_ns = self.steady_ns()
+        self._window = (self._started_ns, 0)
+        self.get_logger().info(
+            f"{s.mode}: {'until stopped' if s.n_ticks is None else f'{s.n_ticks} ticks'} of "
+            f"{s.control_period} s"
+        )
+        self._publish_state()
+        if s.mode == "lockstep":
+            self._awaiting_since_ns = self.steady_ns()
+            self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
+        else:
+            self._tick_timer = self.create_timer(
+                s.control_period / s.real_time_factor, self._realtime_tick,
+                clock=self.steady_clock,
+            )
+
+    def _publish_state(self) -> None:
+        """Publish the state of tick k: the controller's inputs first, /clock last."""
+        t_ns = self.k * self.settings.period_ns
+        q, nu = self.q, self.nu
+        rates = self.model.qdot(q, nu)
+        self._pub_pole.publish(joint_state(t_ns, self._pole_names, q[5:], nu[2:]))
+        self._pub_contact.publish(joint_state(t_ns, CONTACT_COORDS, q[:5], rates[:5]))
+        self._pub_pose.publish(pose_stamped(t_ns, *self.model.hoop_pose_world(q)))
+        if self.k % self.settings.marker_ticks == 0:
+            self._pub_markers.publish(self._markers.update(q, t_ns))
+        self._pub_clock.publish(Clock(clock=stamp(t_ns)))
+        self._theta_dot = rates[3]
+        self._theta_dot_min = min(self._theta_dot_min, rates[3])
+
+    def _final(self) -> bool:
+        """The published state is the last one of the run."""
+        return self.settings.n_ticks is not None and self.k >= self.settings.n_ticks
+
+    def _integrate(self, u: np.ndarray) -> PlantStep | None:
+        """Apply u over [t_k, t_k+1]: the plant's state at t_k+1, or None if it left its
+        domain (the run then ends)."""
+        s = self.settings
+        step = self.plant.advance(u, s.control_period)
+        self.u = u
+        self._plant_diagnostics = step.diagnostics
+        if step.violation is not None:
+            t = self.k * s.control_period
+            self._finish(f"plant: {step.violation} at t = {t + s.control_period:.3f} s")
+            return None
+        return step
+
+    def _publish_next(self, step: PlantStep) -> None:
+        """Move on to tick k + 1 with the plant's state step and publish it."""
+        self.q, self.nu = step.q, step.nu
+        self.k += 1
+        self._publish_state()
+
+    def _finish(self, reason: str) -> None:
+        """End the run with stop_reason `reason` (exit code 0)."""
+        if self.exit_code is not None:
+            return
+        self.stop_reason = reason
+        if self._tick_timer is not None:
+            self._tick_timer.cancel()
+        self.get_logger().info(
+            f"stop_reason: {reason} (sim time {self.k * self.settings.control_period:.3f} s)"
+        )
+        self.exit_code = 0
+
+    def on_stop_signal(self) -> None:
+        """SIGINT / SIGTERM: end the run early."""
+        self._finish(f"interrupted at t = {self.k * self.settings.control_period:.3f} s")
+
+    # ---- lockstep -----------------------------------------------------------------------------
+    def _watchdog(self) -> None:
+        if self.exit_code is not None:
+            return
+        waited = self.steady_ns() - self._awaiting_since_ns
+        if waited > self.settings.command_timeout * 1e9:
+            self.fail(
+                f"lockstep: no {POLE_EFFORT_CMD} for t = "
+                f"{self.k * self.settings.control_period:.3f} s within "
+                f"{self.settings.command_timeout:g} s ({self.count_publishers(POLE_EFFORT_CMD)} "
+                f"publishers on it: is {CONTROLLER_NODE} alive?)"
+            )
+
+    # ---- inputs -------------------------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        if self._started_ns is None or self.exit_code is not None:
+            return
+        try:
+            (u,) = joint_arrays(msg, self._pole_names, ("effort",), POLE_EFFORT_CMD)
+        except MessageError as exc:
+            self.fail(str(exc))
+            return
+        t_ns = stamp_ns(msg.header.stamp)
+        tick_ns = self.k * self.settings.period_ns
+        if self.settings.mode == "lockstep":
+            if t_ns < tick_ns:
+                self._stale_commands += 1
+            elif t_ns > tick_ns:
+                self.fail(f"lockstep: command for t = {t_ns * 1e-9:.3f} s while the plant is "
+                          f"at t = {tick_ns * 1e-9:.3f} s")
+            else:
+                self._command_waits.add(self.steady_ns() - self._awaiting_since_ns)
+                if self._final():
+                    self._finish(COMPLETED)
+                    return
+                step = self._integrate(u)
+                if step is not None:
+                    self._publish_next(step)
+                self._awaiting_since_ns = self.steady_ns()
+            return
+        if t_ns > self._latest_command_ns:
+            self._latest_command_ns, self._latest_command = t_ns, u
+        if t_ns < tick_ns:
+            self._late_commands += 1  # its tick was already integrated with a held command
+        elif t_ns == tick_ns and self._next is None and not self._final():
+            self._next = self._integrate(u)  # published at the next timer tick
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name != CONTROLLER_NODE or status.level != DiagnosticStatus.ERROR:
+                continue
+            reason = next((kv.value for kv in status.values if kv.key == "stop_reason"), "")
+            if reason and self._started_ns is not None:
+                self._finish(reason)
+
+    # ---- realtime -----------------------------------------------------------------------------
+    def _realtime_tick(self) -> None:
+        """Publish the state of the next tick (integrated when its command came, or now
+        with the last command held)."""
+        now = self.steady_ns()
+        if self._last_timer_ns is not None:
+            period = now - self._last_timer_ns
+            nominal = self._tick_timer.timer_period_ns
+            self._timer_periods += 1
+            self._jitter.add(period - nominal)
+            if period > _MISSED_TICK_RATIO * nominal:
+                self._missed_ticks += round(period / nominal) - 1
+        self._last_timer_ns = now
+        if self._final():
+            self._finish(COMPLETED)
+            return
+        if self._next is None:
+            self._held_ticks += 1
+            if self._first_held_tick is None:
+                self._first_held_tick = self.k
+            self._next = self._integrate(self._latest_command)
+            if self._next is None:
+                return
+        step, self._next = self._next, None
+        self._publish_next(step)
+
+    # ---- diagnostics --------------------------------------------------------------------
+    def diagnostic_status(self) -> tuple[bytes, str, dict[str, object]]:
+        s = self.settings
+        T = s.control_period
+        values: dict[str, object] = {"mode": s.mode, "plant": "ideal", "tick": self.k,
+                                     "sim_time": self.k * T}
+        now = self.steady_ns()
+        if self._started_ns is not None:
+            wall_ns, tick = self._window
+            window_s = (now - wall_ns) * 1e-9
+            values["real_time_factor"] = (self.k - tick) * T / window_s if window_s > 0 else 0.0
+            elapsed = (now - self._started_ns) * 1e-9
+            values["real_time_factor_mean"] = self.k * T / elapsed if elapsed > 0 else 0.0
+            values["tick_rate_hz"] = (self.k - tick) / window_s if window_s > 0 else 0.0
+            self._window = (now, self.k)
+        values.update(self._contact_margin())
+        values.update({f"plant_{k}": v for k, v in self._plant_diagnostics.items()})
+        if s.mode == "lockstep":
+            p50, p99 = self._command_waits.percentiles_ms((50, 99))
+            values.update(command_wait_ms_p50=p50, command_wait_ms_p99=p99,
+                          stale_commands=self._stale_commands)
+        else:
+            p1, p50, p99 = self._jitter.percentiles_ms((1, 50, 99))
+            values.update(
+                tick_jitter_ms_p1=p1, tick_jitter_ms_p50=p50, tick_jitter_ms_p99=p99,
+                timer_periods=self._timer_periods, missed_ticks=self._missed_ticks,
+                held_ticks=self._held_ticks, late_commands=self._late_commands,
+                first_held_time=(-1.0 if self._first_held_tick is None
+                                 else self._first_held_tick * T),
+            )
+        if self.exit_code not in (None, 0):
+            return ERROR, self.error_message, values
+        if self.stop_reason is not None:
+            values["stop_reason"] = self.stop_reason
+            return OK, f"stopped: {self.stop_reason}", values
+        if self._started_ns is None:
+            return OK, "waiting for subscribers", values
+        margin_ok = values["contact_normal"] > 0.0 and values["theta_dot_margin"] > 0.0
+        return (OK if margin_ok else WARN), f"running, t = {self.k * T:.2f} s", values
+
+    def _contact_margin(self) -> dict[str, float]:
+        """Contact margin now: normal force [N] under the last command, and theta_dot
+        [rad/s] against sqrt(g0 / l_h) (paper (46))."""
+        q, nu = self.q, self.nu
+        try:
+            normal = self.model.contact_wrench(
+                q, nu, self.model.forward_dynamics(q, nu, self.u)).normal
+        except (ValueError, np.linalg.LinAlgError):
+            normal = math.nan
+        floor = self.model.params.min_contact_theta_dot
+        return {"contact_normal": normal, "theta_dot": self._theta_dot,
+                "theta_dot_min": self._theta_dot_min, "theta_dot_contact_min": floor,
+                "theta_dot_margin": self._theta_dot - floor}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``ros2 run hoop_sim hoop_sim [--ros-args ...]``; returns the exit code."""
+    return run_node(SimNode, "hoop_sim", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
