@@ -13,8 +13,11 @@ cd "$ROOT"
 RUN_DIR="runs/$(date -u +%Y%m%d-%H%M%S)"
 
 # The main job: change it here, and only here. Runs from the repo root with the
-# venv's bin/ first on PATH; "$@" is appended.
-MAIN_CMD=(hoop-offline --out "$RUN_DIR")
+# venv's bin/ first on PATH; "$@" is appended. The full ROS graph (ideal pole, the
+# paper's scenario, lockstep) recorded to MCAP, its summary printed; then the report
+# (figures like the paper's, report.md) written from the bag into $RUN_DIR/report.
+MAIN_CMD=(hoop-launch --out "$RUN_DIR")
+REPORT_CMD=(hoop-report "$RUN_DIR")
 
 VENV="${HOOP_VENV:-$ROOT/.venv}"
 bash scripts/setup.sh
@@ -26,4 +29,6 @@ if [[ ! -x "$VENV/bin/${MAIN_CMD[0]}" ]] && ! command -v "${MAIN_CMD[0]}" >/dev/
 fi
 mkdir -p runs
 echo "[main] ${MAIN_CMD[*]} $*"
-exec "${MAIN_CMD[@]}" "$@"
+"${MAIN_CMD[@]}" "$@"
+echo "[main] ${REPORT_CMD[*]}"
+"${REPORT_CMD[@]}"
