@@ -9,10 +9,10 @@ Run: .venv/bin/python bench/bench_vision.py [--duration 10] [--noise 0.5] [--lat
 from __future__ import annotations
 
 import argparse
-import statistics
+import functools
 import time
-from collections.abc import Callable
 
+import bench_core  # bench/ is on sys.path when this script runs
 import numpy as np
 
 from hoop_core import HoopPoleModel, Params
@@ -24,20 +24,12 @@ from hoop_core.scenario import initial_state
 from hoop_core.vision.camera import FiducialLayout, HoopCameraEmulator, PinholeCamera
 from hoop_core.vision.pnp import solve_pnp
 
+# Frames are slow: fewer calls per batch than the core benchmarks.
+median_us = functools.partial(bench_core.median_us, repeat=5, number=200)
+
 NAMES = ("gamma", "psi", "z_o", "theta", "phi", "gamma_dot", "psi_dot")
 UNITS = ("rad", "rad", "m", "rad", "rad", "rad/s", "rad/s")
 ANGLES = [0, 1, 3, 4]
-
-
-def median_us(fn: Callable[[], object], repeat: int = 5, number: int = 200) -> float:
-    """Median over `repeat` batches of the mean time per call [microseconds]."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - start) / number * 1e6)
-    return statistics.median(times)
 
 
 def main() -> None:
