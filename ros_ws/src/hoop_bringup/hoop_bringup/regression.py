@@ -32,10 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 import yaml
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
@@ -50,6 +47,7 @@ from hoop_control.msg_conv import (
     POLE_JOINT_STATES,
     stamp_ns,
 )
+from hoop_control.node_support import BackgroundNode
 from hoop_control.testing import start_node, stop_node
 
 PROG = "hoop-regression"
@@ -122,29 +120,17 @@ def recorded_ticks(bag: str | Path) -> list[tuple[int, list[tuple[str, bytes]]]]
             for s in sorted(ticks) if POLE_JOINT_STATES in ticks[s]]
 
 
-class _Replayer:
+class _Replayer(BackgroundNode):
     """The controller's peer: publishes its inputs, collects its commands by stamp."""
 
     def __init__(self, domain_id: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("hoop_regression", context=self.context)
+        super().__init__("hoop_regression", domain_id)
         self.publishers = {t: self.node.create_publisher(JointState, t, GRAPH_QOS)
                            for t in INPUTS}
         self.commands: dict[int, np.ndarray] = {}
         self._arrived = threading.Condition()
         self._subscription = self.node.create_subscription(
             JointState, POLE_EFFORT_CMD, self._on_command, GRAPH_QOS)
-        self._executor = SingleThreadedExecutor(context=self.context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            return
 
     def _on_command(self, msg: JointState) -> None:
         with self._arrived:
@@ -161,12 +147,6 @@ class _Replayer:
         with self._arrived:
             return self._arrived.wait_for(lambda: stamp in self.commands, timeout)
 
-    def close(self) -> None:
-        """Stop spinning and shut the context down."""
-        self._executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
 
 
 def compare(recorded: dict[int, np.ndarray], replayed: dict[int, np.ndarray], ticks_fed: int,

@@ -17,13 +17,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import rclpy
 import yaml
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 
 from hoop_control.msg_conv import GRAPH_QOS
+from hoop_control.node_support import BackgroundNode
 
 DOMAIN_IDS = range(1, 100)  # hoop_bringup's own tests use 100..199
 _DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "hoop_ros_domains"
@@ -85,15 +82,13 @@ def stop_node(proc: subprocess.Popen, timeout: float = 10.0,
     return proc.returncode, output
 
 
-class GraphPeer:
+class GraphPeer(BackgroundNode):
     """A node in the test process: records every message of `subscribe` ({topic: type}),
     publishes on `publish` ({topic: type}); graph QoS; spins in a thread."""
 
     def __init__(self, domain_id: int, subscribe: Mapping[str, type],
                  publish: Mapping[str, type]) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = Node("test_peer", context=self.context)
+        super().__init__("test_peer", domain_id)
         self.messages: dict[str, list] = {topic: [] for topic in subscribe}
         self._lock = threading.Lock()
         self._subscriptions = [
@@ -103,16 +98,6 @@ class GraphPeer:
         ]
         self.publishers = {topic: self.node.create_publisher(msg_type, topic, GRAPH_QOS)
                            for topic, msg_type in publish.items()}
-        self._executor = SingleThreadedExecutor(context=self.context)
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            return
 
     def _record(self, topic: str, msg: Any) -> None:
         with self._lock:
@@ -143,9 +128,3 @@ class GraphPeer:
             lambda: all(p.get_subscription_count() for p in self.publishers.values())
             and all(s.get_publisher_count() for s in self._subscriptions), timeout)
 
-    def close(self) -> None:
-        """Stop spinning and shut the context down."""
-        self._executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
