@@ -50,7 +50,7 @@ def test_launcher_merges_files_and_options(tmp_path):
         "/**": {"ros__parameters": {"control_period": 0.01, "vision_period": 0.04}},
         "hoop_sim": {"ros__parameters": {"initial_state": "psi=0.1"}}}))
     args = argparse.Namespace(config=config, mode="realtime", real_time_factor=2, duration=4,
-                              plant=None, init=["z_o=0.1"], seed=3)
+                              plant=None, physics="mujoco", init=["z_o=0.1"], seed=3)
     params = launch.merged_parameters(config)
     launch.apply_options(params, args, tmp_path / "bag")
     settings = launch.check_parameters(params)
@@ -58,6 +58,7 @@ def test_launcher_merges_files_and_options(tmp_path):
     assert sim["control_period"] == 0.01 and sim["mode"] == "realtime"
     assert sim["real_time_factor"] == 2.0 and isinstance(sim["real_time_factor"], float)
     assert sim["initial_state"] == "psi=0.1 z_o=0.1"
+    assert sim["physics"] == "mujoco" and settings["hoop_sim"].physics == "mujoco"
     assert settings["hoop_sim"].n_ticks == 400
     assert settings["hoop_sim"].q0[1] == 0.1 and settings["hoop_sim"].q0[2] == 0.1
     assert params["hoop_vision_emu"]["seed"] == 3

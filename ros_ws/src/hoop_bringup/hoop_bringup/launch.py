@@ -2,6 +2,7 @@
 recorder) as separate processes, show its progress, stop it, and summarize the run.
 
     hoop-launch [--duration S] [--mode lockstep|realtime] [--plant ideal|talos_arm]
+                [--physics model|mujoco]
                 [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
                 [--real-time-factor X] [--quiet]
 
@@ -179,6 +180,8 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
         sim["duration"] = args.duration
     if args.plant is not None:
         sim["plant"] = args.plant
+    if args.physics is not None:
+        sim["physics"] = args.physics
     if args.init:
         sim["initial_state"] = " ".join([str(sim.get("initial_state", "")), *args.init]).strip()
     if args.seed is not None:
@@ -377,6 +380,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float, help="sim time to run [s] (0: until Ctrl-C)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), help="clock mode")
     parser.add_argument("--plant", choices=sim_node.PLANTS, help="plant model")
+    parser.add_argument("--physics", choices=sim_node.PHYSICS,
+                        help="the plant's physics: the rolling model or MuJoCo's contact world")
     parser.add_argument("--seed", type=int,
                         help="seed of the vision noise (hoop_vision_emu noise: true)")
     parser.add_argument("--init", nargs="*", default=[], metavar="NAME=VALUE",
@@ -543,7 +548,7 @@ class Launch:
                                 keys)
         summary.update(
             controller=control.config.variant, nullspace=control.config.nullspace,
-            physics="model", mode=self.mode, bag=str(bag), wall_time=wall,
+            physics=sim.physics, mode=self.mode, bag=str(bag), wall_time=wall,
             exit_codes={name: code for name, code in exits.items()},
             message_counts={t["name"]: t["count"] for t in bag_info(bag)["topics"]},
         )

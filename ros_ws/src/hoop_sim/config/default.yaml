@@ -5,6 +5,7 @@
 /**:
   ros__parameters:
     plant: ideal                # ideal | talos_arm (later issue)
+    physics: model              # model (rolling model, RK4) | mujoco (contact world)
     plant_dt: 0.001             # s, RK4 step (at most control_period)
     duration: 30.0              # s of sim time; 0 = until stopped
     command_timeout: 10.0       # s (wall), lockstep: wait for the command of a tick

@@ -70,6 +70,7 @@ from hoop_control.node_support import (
     ParamSpec,
     run_node,
 )
+from hoop_core.contact_world.plant import MujocoPlant
 from hoop_core.integrate import COMPLETED
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
@@ -80,6 +81,7 @@ from hoop_sim.markers import SceneMarkers
 NODE_NAME = "hoop_sim"
 CONTROLLER_NODE = "hoop_control"  # whose stop_reason on /diagnostics ends the run
 PLANTS = ("ideal", "talos_arm")
+PHYSICS = ("model", "mujoco")
 _WATCHDOG_PERIOD_S = 0.05
 _MISSED_TICK_RATIO = 1.5  # a timer period this many times the nominal one skipped ticks
 _HISTOGRAM_BIN_NS = 10_000  # 10 us bins of the timing statistics
@@ -89,6 +91,10 @@ _WAIT_HISTOGRAM_NS = 100_000_000  # lockstep command waits counted up to 100 ms
 PLANT_SPEC = ParamSpec("plant", Parameter.Type.STRING,
                        "plant: the ideal pole, or the TALOS arm holding it (later issue)",
                        choices=PLANTS)
+PHYSICS_SPEC = ParamSpec("physics", Parameter.Type.STRING,
+                         "model: the rolling model (RK4); mujoco: the contact world "
+                         "(hoop_core.contact_world, friction, slip and contact loss)",
+                         choices=PHYSICS)
 INITIAL_STATE_SPEC = ParamSpec(
     "initial_state", Parameter.Type.STRING,
     "overrides NAME=VALUE (space separated) of the paper's initial state (SPEC section 4); "
@@ -98,6 +104,7 @@ PLANT_DT_SPEC = ParamSpec("plant_dt", Parameter.Type.DOUBLE,
 SPECS = (
     MODE_SPEC,
     PLANT_SPEC,
+    PHYSICS_SPEC,
     POLE_DOFS_SPEC,
     CONTROL_PERIOD_SPEC,
     PLANT_DT_SPEC,
@@ -117,6 +124,7 @@ class SimSettings:
     """The checked parameters of hoop_sim (ROS-free: the launcher checks with it too)."""
 
     mode: str
+    physics: str
     model: HoopPoleModel
     q0: np.ndarray
     nu0: np.ndarray
@@ -150,7 +158,8 @@ class SimSettings:
             raise INITIAL_STATE_SPEC.error(str(exc)) from None
         duration = values["duration"]
         return cls(
-            mode=values["mode"], model=model, q0=q0, nu0=nu0, control_period=T, period_ns=ns,
+            mode=values["mode"], physics=values["physics"], model=model, q0=q0, nu0=nu0,
+            control_period=T, period_ns=ns,
             plant_dt=values["plant_dt"],
             n_ticks=round(duration / T) if duration > 0.0 else None,
             real_time_factor=values["real_time_factor"],
@@ -166,7 +175,8 @@ class SimNode(GraphNode):
         super().__init__(NODE_NAME, SPECS)
         self.settings = s = SimSettings.from_params(self.params)
         self.model = s.model
-        self.plant = ModelPlant(self.model, s.plant_dt)
+        self.plant = (ModelPlant(self.model, s.plant_dt) if s.physics == "model"
+                      else MujocoPlant(self.model.params, self.model.pole_dofs))
         step = self.plant.reset(s.q0, s.nu0)
         self.q, self.nu = step.q, step.nu
         self._plant_diagnostics = step.diagnostics
@@ -360,8 +370,8 @@ class SimNode(GraphNode):
     def diagnostic_status(self) -> tuple[bytes, str, dict[str, object]]:
         s = self.settings
         T = s.control_period
-        values: dict[str, object] = {"mode": s.mode, "plant": "ideal", "tick": self.k,
-                                     "sim_time": self.k * T}
+        values: dict[str, object] = {"mode": s.mode, "plant": "ideal", "physics": s.physics,
+                                     "tick": self.k, "sim_time": self.k * T}
         now = self.steady_ns()
         if self._started_ns is not None:
             wall_ns, tick = self._window
