@@ -32,7 +32,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -51,6 +50,7 @@ from hoop_control.msg_conv import DIAGNOSTICS, GRAPH_QOS
 from hoop_control.node_support import (
     COMMON_SPECS,
     GRAPH_CONFIG,
+    BackgroundNode,
     ParameterError,
     ParamSpec,
     check_config,
@@ -335,41 +335,19 @@ def wait_idle(children: Sequence[Child], timeout: float = IDLE_TIMEOUT_S) -> boo
 
 
 # ---- monitor ------------------------------------------------------------------------------
-class Monitor:
+class Monitor(BackgroundNode):
     """The launcher's own node: the nodes' /diagnostics (progress, stop reasons)."""
 
     def __init__(self) -> None:
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
 
-        self._rclpy = rclpy
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("hoop_launch")
+        super().__init__("hoop_launch", domain_id=None)
         self.status: dict[str, NodeStatus] = {}
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics,
                                       GRAPH_QOS)
-        self._executor = SingleThreadedExecutor()
-        self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except Exception:  # noqa: BLE001 - the context is shut down at the end
-            return
 
     def _on_diagnostics(self, msg: Any) -> None:
         self.status.update(NodeStatus.of(msg))
-
-    def close(self) -> None:
-        """Shut the node down."""
-        self._executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self._rclpy.try_shutdown()
-        self._thread.join(timeout=2.0)
 
 
 # ---- the run ------------------------------------------------------------------------------

@@ -446,12 +446,15 @@ def run_node(make_node: Callable[[], GraphNode], package: str,
 
 
 class BackgroundNode:
-    """A node in its own context and DDS domain, spun by an executor in a daemon thread
-    (for tools and tests that talk to a graph from the outside); `close()` stops it."""
+    """A node in its own context, spun by an executor in a daemon thread (for tools and
+    tests that talk to a graph from the outside); `close()` stops it. domain_id None: the
+    environment's ROS_DOMAIN_ID. rclpy installs no signal handlers: Ctrl-C stays the
+    caller's."""
 
-    def __init__(self, name: str, domain_id: int) -> None:
+    def __init__(self, name: str, domain_id: int | None) -> None:
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
