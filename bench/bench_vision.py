@@ -18,8 +18,9 @@ import numpy as np
 from hoop_core import HoopPoleModel, Params
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.estimation.camera_replay import contact_error, replay_camera
 from hoop_core.estimation.hoop_filter import HoopFilter
-from hoop_core.estimation.inverse_kinematics import contact_measurement, wrap_angle
+from hoop_core.estimation.inverse_kinematics import contact_measurement
 from hoop_core.scenario import initial_state
 from hoop_core.vision.camera import FiducialLayout, HoopCameraEmulator, PinholeCamera
 from hoop_core.vision.pnp import solve_pnp
@@ -29,7 +30,6 @@ median_us = functools.partial(bench_core.median_us, repeat=5, number=200)
 
 NAMES = ("gamma", "psi", "z_o", "theta", "phi", "gamma_dot", "psi_dot")
 UNITS = ("rad", "rad", "m", "rad", "rad", "rad/s", "rad/s")
-ANGLES = [0, 1, 3, 4]
 
 
 def main() -> None:
@@ -97,45 +97,16 @@ def main() -> None:
           f"{late:8.1f} us")
 
     # ---- estimation along the closed loop ------------------------------------------
-    f = HoopFilter(params)
-    pending: list[tuple[float, float, np.ndarray, np.ndarray]] = []
-    previous = None
-    errors, nees, raw, visible = [], [], [], []
-    failures = dropped = 0
-    for k, t in enumerate(run.t):
-        q = run.q[k]
-        if k % 4 == 0:
-            R_wh, o_h = model.hoop_pose_world(q)
-            R_wp, o_p = model.pole_pose_world(q)
-            frame = emulator.observe(R_wh, o_h, R_wp, o_p, rng, t_exposure=t)
-            if frame is None:
-                dropped += 1
-            else:
-                visible.append(len(frame.ids))
-                pose = solve_pnp(frame.pixels, frame.ids, camera, layout, previous, args.noise)
-                if pose.success:
-                    previous = (pose.R_wh, pose.o_h)
-                    meas = contact_measurement(pose.R_wh, pose.o_h, pose.covariance, R_wp, o_p,
-                                               params)
-                    pending.append((frame.t_arrival, t, meas.q_c, meas.covariance))
-                    e = meas.q_c - q[:5]
-                    e[ANGLES] = wrap_angle(e[ANGLES])
-                    if t >= args.skip:
-                        raw.append(e)
-                else:
-                    failures += 1
-                    previous = None
-        while pending and pending[0][0] <= t + 1e-9:
-            _, t_exp, z, R = pending.pop(0)
-            f.update(t_exp, z, R)
-        if f.initialized and t >= args.skip:
-            e = f.state - np.concatenate([q[:5], run.nu[k, :2]])
-            e[ANGLES] = wrap_angle(e[ANGLES])
-            errors.append(e)
-            nees.append(e @ np.linalg.solve(f.covariance, e))
-        if k < len(run.t) - 1:
-            f.predict(t, 0.005, run.extra["v_p"][k])
-    errors, raw = np.array(errors), np.array(raw)
+    replay = replay_camera(model, run, emulator, rng)
+    f = replay.filter
+    after = run.t >= args.skip
+    truth = np.column_stack([run.q[:, :5], run.nu[:, :2]])
+    errors = np.array([contact_error(x, y) for x, y in zip(replay.state[after], truth[after],
+                                                            strict=True)])
+    nees = [e @ np.linalg.solve(P, e) for e, P in zip(errors, replay.covariance[after],
+                                                     strict=True)]
+    raw = replay.frame_errors[replay.frame_times >= args.skip]
+    visible, dropped, failures = replay.visible, replay.dropped, replay.pnp_failures
     print(f"== estimation over {args.skip:.1f}..{run.t[-1]:.1f} s: noise {args.noise} px, "
           f"latency {args.latency * 1e3:.0f} ms, drop {args.drop:.0%}, seed {args.seed}")
     print(f"fiducials visible per frame: min {min(visible)}, mean {np.mean(visible):.1f}; "

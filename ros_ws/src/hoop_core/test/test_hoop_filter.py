@@ -15,12 +15,12 @@ from scipy.stats import chi2
 from hoop_core import HoopPoleModel, Params
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.estimation.camera_replay import contact_error, replay_camera
 from hoop_core.estimation.hoop_filter import HoopFilter, HoopFilterConfig
 from hoop_core.estimation.inverse_kinematics import (
     contact_from_hoop_pose,
     contact_measurement,
     contact_rates_from_twist,
-    wrap_angle,
 )
 from hoop_core.integrate import Trajectory
 from hoop_core.kinematics import contact_frame, hoop_rotation_in_pole, pole_pose, rolling_rates
@@ -49,13 +49,6 @@ def world_poses(
             o_p + R_wp @ contact_frame(q_c, PARAMS).o_h, R_wp, o_p)
 
 
-def angle_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a - b with the angles of q_c (first 5 entries) wrapped."""
-    d = np.asarray(a, dtype=float) - b
-    d[ANGLES] = wrap_angle(d[ANGLES])
-    return d
-
-
 # ---- inverse kinematics ---------------------------------------------------------------
 @pytest.mark.parametrize("pole_dofs", ["xy_rxry", "xyz", "full"])
 def test_inverse_kinematics_inverts_the_forward_map(pole_dofs: str) -> None:
@@ -66,7 +59,7 @@ def test_inverse_kinematics_inverts_the_forward_map(pole_dofs: str) -> None:
         R_wh, o_h = model.hoop_pose_world(q)
         R_wp, o_p = model.pole_pose_world(q)
         q_c = contact_from_hoop_pose(R_wh, o_h, R_wp, o_p, PARAMS)
-        np.testing.assert_allclose(angle_error(q_c, q[:5]), 0.0, atol=1e-10)
+        np.testing.assert_allclose(contact_error(q_c, q[:5]), 0.0, atol=1e-10)
         assert all(-math.pi < q_c[i] <= math.pi for i in ANGLES)
 
 
@@ -92,7 +85,7 @@ def test_off_manifold_pose_is_projected_radially() -> None:
     R_wh, o_h, R_wp, o_p = world_poses(q_c, np.zeros(4), "xy_rxry")
     x_c_w = R_wp @ contact_frame(q_c, PARAMS).x_c
     q = contact_from_hoop_pose(R_wh, o_h + 0.003 * x_c_w, R_wp, o_p, PARAMS, tol=0.01)
-    np.testing.assert_allclose(angle_error(q, q_c), 0.0, atol=1e-12)
+    np.testing.assert_allclose(contact_error(q, q_c), 0.0, atol=1e-12)
 
 
 def test_non_contact_poses_raise_clear_errors() -> None:
@@ -151,7 +144,7 @@ def test_contact_measurement_covariance_is_consistent() -> None:
     for _ in range(n):
         R, o = perturb_pose(R_wh, o_h, np.linalg.cholesky(sigma) @ rng.normal(size=6))
         meas = contact_measurement(R, o, sigma, R_wp, o_p, PARAMS)
-        e = angle_error(meas.q_c, q_c)
+        e = contact_error(meas.q_c, q_c)
         nees.append(e @ np.linalg.solve(meas.covariance, e))
         z.append(meas.residual / meas.residual_std)
     lo, hi = chi2.ppf([0.001, 0.999], 5 * n) / n
@@ -329,32 +322,17 @@ def test_filter_tracks_the_closed_loop_from_noisy_late_frames(
     camera, layout = PinholeCamera.default(), FiducialLayout.ring(PARAMS.l_h)
     emulator = HoopCameraEmulator(camera, layout, PARAMS, pixel_noise=0.5,
                                   drop_probability=0.05, latency=0.01)
-    rng = np.random.default_rng(7)
-    f = HoopFilter(PARAMS)
-    pending, previous, errors, nees = [], None, [], []
-    for k, t in enumerate(run.t):
-        q = run.q[k]
-        if k % 4 == 0:
-            R_wh, o_h = model.hoop_pose_world(q)
-            R_wp, o_p = model.pole_pose_world(q)
-            frame = emulator.observe(R_wh, o_h, R_wp, o_p, rng, t_exposure=t)
-            if frame is not None:
-                pose = solve_pnp(frame.pixels, frame.ids, camera, layout, previous, 0.5)
-                assert pose.success, pose.message
-                previous = (pose.R_wh, pose.o_h)
-                meas = contact_measurement(pose.R_wh, pose.o_h, pose.covariance, R_wp, o_p,
-                                           PARAMS)
-                pending.append((frame.t_arrival, frame.t_exposure, meas))
-        while pending and pending[0][0] <= t + 1e-9:
-            _, t_exp, meas = pending.pop(0)
-            assert f.update(t_exp, meas.q_c, meas.covariance)
-        if t >= 0.5:
-            assert not f.stale
-            e = angle_error(f.state, np.concatenate([q[:5], run.nu[k, :2]]))
-            errors.append(e)
-            nees.append(e @ np.linalg.solve(f.covariance, e))
-        if k < len(run.t) - 1:
-            f.predict(t, T, run.extra["v_p"][k])
+    replay = replay_camera(model, run, emulator, np.random.default_rng(7))
+    assert replay.pnp_failures == 0 and replay.rejected_updates == 0
+    after = run.t >= 0.5
+    assert not replay.stale[after].any()
+    truth = np.column_stack([run.q[:, :5], run.nu[:, :2]])
+    errors = np.array([contact_error(x, y) for x, y in zip(replay.state[after], truth[after],
+                                                          strict=True)])
+    assert np.isfinite(errors).all()
+    nees = [e @ np.linalg.solve(P, e) for e, P in zip(errors, replay.covariance[after],
+                                                     strict=True)]
+    f = replay.filter
     rms = np.sqrt(np.mean(np.square(errors), axis=0))
     # gamma, psi, z_o, theta, phi [rad, m]; gamma_dot, psi_dot [rad/s]
     bounds = [5e-4, 3e-3, 1e-4, 3e-3, 3e-4, 1e-2, 0.2]
