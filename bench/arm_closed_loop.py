@@ -39,7 +39,7 @@ from hoop_core.arm.feasibility import (  # noqa: E402
 from hoop_core.arm.plant import arm_state  # noqa: E402
 from hoop_core.integrate import Trajectory  # noqa: E402
 from hoop_core.params import Params  # noqa: E402
-from hoop_core.report.metrics import summarize  # noqa: E402
+from hoop_core.report.metrics import summarize, theta_dot  # noqa: E402
 
 WINDOW = 5.0  # s: the periodicity is measured over the run's last WINDOW seconds
 ENVELOPE = 0.1  # s: window of the peak envelopes in the figures
@@ -65,8 +65,7 @@ def period_deviation(run: Trajectory, params: Params, window: float
     period from the mean theta_dot there (3)."""
     t, q, nu = run.t, run.q, run.nu
     last = t >= t[-1] - window
-    theta_dot = params.l_h * np.cos(q[:, 4]) / params.r_p * nu[:, 0]
-    period = 2.0 * math.pi / float(theta_dot[last].mean())
+    period = 2.0 * math.pi / float(theta_dot(q, nu, params)[last].mean())
     shifted = np.column_stack([np.interp(t[last] - period, t, q[:, 5 + i]) for i in range(4)])
     return period, np.abs(q[last, 5:] - shifted).max(axis=0)
 

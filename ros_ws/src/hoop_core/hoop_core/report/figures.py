@@ -12,10 +12,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from hoop_core.integrate import Trajectory  # noqa: E402
 from hoop_core.params import Params, pole_coordinate_names  # noqa: E402
+from hoop_core.report.metrics import theta_dot  # noqa: E402
 
 Runs = Sequence[tuple[str, Trajectory]]
 
@@ -78,8 +78,8 @@ def write_figures(
     # Fig. 4: theta_dot and the contact minimum sqrt(g0/l_h) (46).
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for label, run in runs:
-        theta_dot = params.l_h * np.cos(run.q[:, 4]) / params.r_p * run.nu[:, 0]
-        ax.plot(run.t, theta_dot, label=_label(r"$\dot\theta$", label, runs))
+        ax.plot(run.t, theta_dot(run.q, run.nu, params),
+                label=_label(r"$\dot\theta$", label, runs))
     ax.axhline(params.min_contact_theta_dot, ls="--", color="k",
                label=r"$\sqrt{g_0/l_h}$ (46)")
     ax.set_xlabel("t [s]")

@@ -35,6 +35,11 @@ def jsonable(value: object) -> object:
     return value
 
 
+def theta_dot(q: np.ndarray, nu: np.ndarray, params: Params) -> np.ndarray:
+    """theta_dot [rad/s] of sampled states (rows of q, nu), from the constraint (3)."""
+    return params.l_h * np.cos(q[:, 4]) / params.r_p * nu[:, 0]
+
+
 def _window(t: np.ndarray, start: float, end: float) -> np.ndarray:
     return (t >= start - 1e-9) & (t <= end + 1e-9)
 
@@ -79,7 +84,7 @@ def summarize(
     tail = _window(t, end - TAIL_ERRORS, end)
     names = pole_coordinate_names(pole_dofs)
     col = {name: 5 + i for i, name in enumerate(names)}
-    theta_dot = params.l_h * np.cos(q[:, 4]) / params.r_p * nu[:, 0]  # (3)
+    theta_dots = theta_dot(q, nu, params)
     period = 2.0 * math.pi * params.r_p / (params.l_h * gamma_dot_d)
 
     def tail_max(values: np.ndarray) -> float:
@@ -105,7 +110,7 @@ def summarize(
         "z_o_err_max": tail_max(q[:, 2] - z_od),
         "psi_abs_max": tail_max(q[:, 1]),
         "phi_abs_max": tail_max(q[:, 4]),
-        "theta_dot_min": float(theta_dot.min()) if t.size else math.nan,
+        "theta_dot_min": float(theta_dots.min()) if t.size else math.nan,
         "theta_dot_contact_min": params.min_contact_theta_dot,
         "pole_xy_abs_max": float(np.abs(q[:, xy_cols]).max()) if xy_cols else None,
         "pole_alpha_abs_max": float(np.abs(q[:, alpha_cols]).max()) if alpha_cols else None,
