@@ -55,7 +55,8 @@ GRAPH_CONFIG = ("hoop_control", "graph.yaml")
 EXECUTORS = ("events", "single")
 _GATE_POLL_S = 0.02
 _SPIN_TIMEOUT_S = 0.1
-_ACK_TIMEOUT_S = 2.0
+_ACK_TIMEOUT_S = 20.0  # a reliable subscriber starved by CPU load may need long
+_FAILED_ACK_TIMEOUT_S = 2.0  # after a failure: a dead peer never acknowledges
 
 # Diagnostic levels (bytes, as the message field).
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -390,14 +391,20 @@ class GraphNode(Node):
         """SIGINT / SIGTERM: end normally (subclasses record why)."""
         self.exit_code = EXIT_OK
 
-    def wait_for_acks(self) -> None:
-        """Wait (bounded) until every reliable subscriber has acknowledged our messages."""
-        deadline = time.monotonic() + _ACK_TIMEOUT_S
-        for publisher in self._graph_publishers.values():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                return
-            publisher.wait_for_all_acked(Duration(nanoseconds=round(remaining * 1e9)))
+    def wait_for_acks(self, timeout: float = _ACK_TIMEOUT_S) -> None:
+        """Wait (bounded) until every reliable subscriber has acknowledged our messages: the
+        recorder may still need retransmissions, which end with this process. Topics still
+        unacknowledged at the deadline are logged."""
+        deadline = time.monotonic() + timeout
+        unacked = []
+        for topic, publisher in self._graph_publishers.items():
+            remaining = max(0.0, deadline - time.monotonic())
+            if not publisher.wait_for_all_acked(Duration(nanoseconds=round(remaining * 1e9))):
+                unacked.append(topic)
+        if unacked:
+            self.get_logger().warning(
+                f"not acknowledged by every subscriber after {timeout:.0f} s: "
+                f"{', '.join(map(str, unacked))} (the bag may miss their last messages)")
 
 
 def make_executor(kind: str) -> Executor:
@@ -437,7 +444,7 @@ def run_node(make_node: Callable[[], GraphNode], package: str,
                 break
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
         node.publish_diagnostics()
-        node.wait_for_acks()
+        node.wait_for_acks(_ACK_TIMEOUT_S if node.exit_code == EXIT_OK else _FAILED_ACK_TIMEOUT_S)
         return node.exit_code
     finally:
         if node is not None:
