@@ -36,13 +36,13 @@ from hoop_core.arm.feasibility import (  # noqa: E402
     run_scenario,
     steady_orbit_state,
 )
+from hoop_core.arm.figures import plot_arm_joints  # noqa: E402
 from hoop_core.arm.plant import arm_state  # noqa: E402
 from hoop_core.integrate import Trajectory  # noqa: E402
 from hoop_core.params import Params  # noqa: E402
 from hoop_core.report.metrics import summarize, theta_dot  # noqa: E402
 
 WINDOW = 5.0  # s: the periodicity is measured over the run's last WINDOW seconds
-ENVELOPE = 0.1  # s: window of the peak envelopes in the figures
 SUMMARY_KEYS = (
     ("gamma_dot_err_max", "max \\|gamma_dot - gamma_dot_d\\| (last 10 s) [rad/s]", "{:.1e}"),
     ("z_o_err_max", "max \\|z_o - z_od\\| (last 10 s) [m]", "{:.1e}"),
@@ -68,17 +68,6 @@ def period_deviation(run: Trajectory, params: Params, window: float
     period = 2.0 * math.pi / float(theta_dot(q, nu, params)[last].mean())
     shifted = np.column_stack([np.interp(t[last] - period, t, q[:, 5 + i]) for i in range(4)])
     return period, np.abs(q[last, 5:] - shifted).max(axis=0)
-
-
-def envelope(t: np.ndarray, values: np.ndarray, width: float, reduce: str = "max"
-             ) -> tuple[np.ndarray, np.ndarray]:
-    """Per window of `width` [s]: its centre and the max (or min) of each column."""
-    edges = np.arange(t[0], t[-1] + 1e-9, width)
-    index = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, edges.size - 1)
-    op = np.maximum if reduce == "max" else np.minimum
-    out = np.full((edges.size, values.shape[1]), -np.inf if reduce == "max" else np.inf)
-    op.at(out, index, values)
-    return edges + 0.5 * width, out
 
 
 def median_us(fn: Callable[[], object], number: int = 2000, repeat: int = 5) -> float:
@@ -138,36 +127,6 @@ def print_joints(arm_run: ArmLoopRun) -> None:
     low, high = usage.manipulability_range
     print(f"manipulability {low:.4f} .. {high:.4f} (nominal {usage.manipulability_nominal:.4f})")
     print(arm_run.saturation)
-
-
-def plot_joints(arm_run: ArmLoopRun, path: Path) -> None:
-    """Torque and speed usage (envelopes), position margins and manipulability."""
-    arm, log = arm_run.arm, arm_run.log
-    t = log.t[:-1]
-    margins = np.minimum(log.q - arm.lower, arm.upper - log.q)
-    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
-    series = ((np.abs(log.tau) / arm.effort_limit, "max", "|tau| / limit"),
-              (np.abs(log.v[:-1]) / arm.velocity_limit, "max", "|qdot| / limit"),
-              (margins[:-1], "min", "margin to a position limit [rad]"))
-    for ax, (values, reduce, label) in zip(axes[:3], series, strict=True):
-        centres, env = envelope(t, values, ENVELOPE, reduce)
-        for j, name in enumerate(arm.joint_names):
-            ax.plot(centres, env[:, j], label=name.replace("_joint", ""))
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-    axes[0].axhline(1.0, color="k", lw=1)
-    axes[1].axhline(1.0, color="k", lw=1)
-    axes[2].axhline(0.0, color="k", lw=1)
-    axes[2].set_yscale("log")
-    manipulability = arm_run.manipulability()
-    axes[3].plot(log.t, manipulability / arm.manipulability(arm.q_nominal), lw=0.6)
-    axes[3].set_ylabel("manipulability / nominal")
-    axes[3].grid(True, alpha=0.3)
-    axes[3].set_xlabel(f"t [s] (envelopes over {ENVELOPE:g} s windows)")
-    axes[0].legend(ncol=7, fontsize=7, loc="lower center")
-    fig.suptitle(f"{arm_run.scenario.name}: the arm in the closed loop ({arm_run.saturation})",
-                 fontsize=9)
-    _save(fig, path)
 
 
 def plot_hoop(arm_run: ArmLoopRun, ideal: Trajectory, path: Path) -> None:
@@ -242,7 +201,7 @@ def main() -> None:
     print_summaries(arm_run, ideal)
     print_joints(arm_run)
     dynamics_timing(orbit)
-    plot_joints(arm_run, figures / "closed_loop_joints.png")
+    print(f"  wrote {plot_arm_joints(arm_run, figures / 'closed_loop_joints.png')}")
     plot_hoop(arm_run, ideal, figures / "closed_loop_hoop.png")
 
 

@@ -1,8 +1,9 @@
 """Benchmarks of the ROS-free core: model evaluation, passive simulation, the periodic
-Riccati design, one controller step, the 30 s offline scenario, and the convergence study
-that justifies the plant's RK4 step.
+Riccati design and one controller step. The 30 s offline scenario and the cost of each
+piece of its ticks: bench/bench_offline.py; the convergence study behind the plant's RK4
+step: bench/reproduction.py (docs/reproduction.md).
 
-Run: .venv/bin/python bench/bench_core.py [--quick]
+Run: .venv/bin/python bench/bench_core.py
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import numpy as np
 from hoop_core import HoopPoleModel, Params
 from hoop_core.arm.plant import ArmCarrier, real_pole_params
 from hoop_core.arm.talos import PoleMount, TalosArm, grasp_offset
-from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.integrate import simulate_passive
 from hoop_core.scenario import initial_state
@@ -35,9 +35,7 @@ def median_us(fn: Callable[[], object], repeat: int = 7, number: int = 2000) -> 
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="shorter runs")
-    args = parser.parse_args()
+    argparse.ArgumentParser(description=__doc__).parse_args()
     params = Params.paper()
     model = HoopPoleModel(params, "xy_rxry")
     rng = np.random.default_rng(0)
@@ -79,23 +77,6 @@ def main() -> None:
           f"closed-loop |multiplier| max {abs(solution.closed_loop_multipliers[0]):.3f}, "
           f"open-loop {abs(solution.open_loop_multipliers[0]):.1f}")
     print(f"controller step: {median_us(lambda: controller.step(0.1, q, nu)):7.1f} us median")
-
-    print("== offline scenario")
-    duration = 10.0 if args.quick else 30.0
-    run = run_closed_loop(model, controller, q0, nu0, duration, LoopTiming())
-    wall = float(run.extra["wall_time"])
-    print(f"{duration:.0f} s scenario, plant RK4 1 ms, contact recorded: {wall:.2f} s wall, "
-          f"{duration / wall:.1f}x real time ({run.stop_reason})")
-
-    print("== convergence of the plant step (state error against a 0.25 ms reference)")
-    horizon = 3.0 if args.quick else 10.0
-    reference = run_closed_loop(model, controller, q0, nu0, horizon,
-                                LoopTiming(plant_dt=0.25e-3), record_contact=False)
-    for dt in (5e-3, 2.5e-3, 5e-3 / 3, 1.25e-3, 1e-3, 0.5e-3):
-        trial = run_closed_loop(model, controller, q0, nu0, horizon, LoopTiming(plant_dt=dt),
-                                record_contact=False)
-        error = max(np.abs(trial.q - reference.q).max(), np.abs(trial.nu - reference.nu).max())
-        print(f"  plant_dt {dt * 1e3:6.3f} ms over {horizon:.0f} s: max state error {error:.2e}")
 
 
 if __name__ == "__main__":

@@ -13,10 +13,14 @@ cd "$ROOT"
 RUN_DIR="runs/$(date -u +%Y%m%d-%H%M%S)"
 
 # The main job: change it here, and only here. Runs from the repo root with the
-# venv's bin/ first on PATH; "$@" is appended. The full ROS graph (ideal pole, the
-# paper's scenario, lockstep) recorded to MCAP, its summary printed; then the report
-# (figures like the paper's, report.md) written from the bag into $RUN_DIR/report.
-MAIN_CMD=(hoop-launch --out "$RUN_DIR")
+# venv's bin/ first on PATH; "$@" is appended. The full ROS graph (TALOS's arm holding
+# the pole, the arm's default scenario spin1.5_lh045 from its steady orbit, lockstep,
+# the hoop estimated from the emulated camera, the graph's default: the estimator is
+# handed the orbit's hoop state at the start, docs/arm.md) recorded to MCAP, its
+# summary printed; then the report (figures like the paper's, the arm's, report.md)
+# written from the bag into $RUN_DIR/report. The ideal pole on the paper's scenario:
+# `bash scripts/run_main.sh --plant ideal`; truth samples: `--estimator truth_samples`.
+MAIN_CMD=(hoop-launch --out "$RUN_DIR" --plant talos_arm)
 REPORT_CMD=(hoop-report "$RUN_DIR")
 
 VENV="${HOOP_VENV:-$ROOT/.venv}"

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,10 +57,63 @@ def _write_config(path: Path, blocks: dict) -> Path:
     return path
 
 
+def _child_pid(parent: int, module: str, timeout: float = 30.0) -> int:
+    """The pid of the launcher's child process running `python -m module` (waits up to
+    timeout [s] for it)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for proc in Path("/proc").iterdir():
+            if not proc.name.isdigit():
+                continue
+            try:
+                cmdline = (proc / "cmdline").read_bytes().split(b"\0")
+                ppid = int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            if ppid == parent and module.encode() in cmdline:
+                return int(proc.name)
+        time.sleep(0.1)
+    raise AssertionError(f"no child {module} of {parent}")
+
+
+def _wait_running(out: Path, timeout: float = 120.0) -> None:
+    """Wait until the run in folder `out` has started ticking (hoop_sim's log says so)."""
+    sim_log = out / "logs" / "hoop_sim.log"
+    deadline = time.monotonic() + timeout
+    while not any(f"{mode}:" in (sim_log.read_text() if sim_log.exists() else "")
+                  for mode in ("lockstep", "realtime")):
+        assert time.monotonic() < deadline, "the run did not start"
+        time.sleep(0.1)
+
+
+@pytest.fixture(scope="session")
+def wait_running():
+    """wait_running(out): block until the run in `out` ticks."""
+    return _wait_running
+
+
+@pytest.fixture(scope="session")
+def child_pid():
+    """child_pid(parent, module): the pid of the launcher's child running module."""
+    return _child_pid
+
+
 @pytest.fixture(scope="session")
 def launch():
     """launch(out, *args, timeout=...): run hoop-launch to its end on a fresh domain."""
     return _run
+
+
+def _start_launch(out: Path, *args: str) -> subprocess.Popen:
+    """hoop-launch started (not waited for) on a fresh domain, output captured."""
+    return subprocess.Popen(_command(out, *args), env=graph_env(fresh_domain_id()),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.fixture(scope="session")
+def start_launch():
+    """start_launch(out, *args): a running hoop-launch process (Popen, text output)."""
+    return _start_launch
 
 
 @pytest.fixture(scope="session")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 
+import pytest
 import yaml
 
 from hoop_bringup import graph, launch
@@ -34,7 +35,7 @@ def test_config_files_set_every_parameter_of_each_node():
     for package, module, settings in (
             ("hoop_sim", sim_node, sim_node.SimSettings),
             ("hoop_control", control_node, control_node.ControlSettings),
-            ("hoop_vision_emu", vision_node, None)):
+            ("hoop_vision_emu", vision_node, vision_node.VisionSettings)):
         values = {}
         for path in default_config_files(package):
             for block in yaml.safe_load(path.read_text()).values():
@@ -50,7 +51,9 @@ def test_launcher_merges_files_and_options(tmp_path):
         "/**": {"ros__parameters": {"control_period": 0.01, "vision_period": 0.04}},
         "hoop_sim": {"ros__parameters": {"initial_state": "psi=0.1"}}}))
     args = argparse.Namespace(config=config, mode="realtime", real_time_factor=2, duration=4,
-                              plant=None, physics="mujoco", init=["z_o=0.1"], seed=3)
+                              plant=None, arm_scenario=None, physics="mujoco",
+                              init=["z_o=0.1"], seed=3,
+                              estimator="truth_samples")
     params = launch.merged_parameters(config)
     launch.apply_options(params, args, tmp_path / "bag")
     settings = launch.check_parameters(params)
@@ -62,6 +65,40 @@ def test_launcher_merges_files_and_options(tmp_path):
     assert settings["hoop_sim"].n_ticks == 400
     assert settings["hoop_sim"].q0[1] == 0.1 and settings["hoop_sim"].q0[2] == 0.1
     assert params["hoop_vision_emu"]["seed"] == 3
+    assert settings["hoop_control"].estimator == "truth_samples"
+    assert params["hoop_control"]["vision_latency"] == params["hoop_vision_emu"]["vision_latency"]
     assert params["hoop_control"]["vision_period"] == 0.04
     assert set(params["hoop_recorder"]) == {"use_sim_time", "output"}
     assert "mode" not in params["hoop_vision_emu"]  # kept only where declared
+
+
+def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
+    """--plant talos_arm: both nodes run the arm scenario (its control rate for the whole
+    graph, its hoop, spin and targets for the controller); bad combinations are refused
+    naming the parameter."""
+    from hoop_core.arm.feasibility import ARM_SCENARIOS
+
+    def settings_for(**options):
+        values = dict(config=None, mode=None, real_time_factor=None, duration=None,
+                      plant="talos_arm", arm_scenario=None, physics=None, init=[], seed=None,
+                      estimator=None)
+        values.update(options)
+        params = launch.merged_parameters(None)
+        launch.apply_options(params, argparse.Namespace(**values), tmp_path / "bag")
+        return params, launch.check_parameters(params)
+
+    params, settings = settings_for(arm_scenario="spin2_lh045_400hz")
+    scenario = ARM_SCENARIOS["spin2_lh045_400hz"]
+    for node in ("hoop_sim", "hoop_control"):
+        assert params[node]["control_period"] == scenario.control_period == 0.0025
+    sim, control = settings["hoop_sim"], settings["hoop_control"]
+    assert sim.arm.setup.scenario is scenario and control.arm.scenario is scenario
+    assert sim.model.params.l_h == 0.45 == control.model.params.l_h
+    assert sim.q0 is None  # the steady orbit, computed by the node
+    assert sim.plant_dt == scenario.timing.plant_dt == 1e-3  # the offline arm loop's
+    assert control.config.backstepping.gamma_dot_d == pytest.approx(scenario.gamma_dot_d)
+    assert params["hoop_sim"]["plant"] == params["hoop_control"]["plant"] == "talos_arm"
+    with pytest.raises(launch.LaunchError, match="parameter 'physics'"):
+        settings_for(physics="mujoco")
+    with pytest.raises(launch.LaunchError, match="parameter 'initial_state'"):
+        settings_for(init=["z_o=0.1"])

@@ -1,7 +1,8 @@
 """Two lockstep runs with the same seed record the same message payloads, topic by topic
-(the vision noise on, so that the seed matters). /diagnostics is left out: it is sent at
-wall-clock instants and carries wall-clock figures (rates, real-time factor); so are the
-bag's log and publish times, which depend on delivery order and the wall clock."""
+(the default graph: the camera with its pixel noise, and the camera estimator).
+/diagnostics is left out: it is sent at wall-clock instants and carries wall-clock
+figures (rates, real-time factor); so are the bag's log and publish times, which depend
+on delivery order and the wall clock."""
 
 from __future__ import annotations
 
@@ -25,11 +26,8 @@ def payloads(bag) -> dict[str, list[bytes]]:
     return dict(data)
 
 
-def test_same_seed_same_payloads(tmp_path, launch, config_file):
-    config = config_file(tmp_path / "noise.yaml",
-                         {"hoop_vision_emu": {"noise": True}})
-    runs = [launch(tmp_path / f"run{i}", "--duration", "2.0", "--seed", "7", "--config",
-                   str(config)) for i in range(2)]
+def test_same_seed_same_payloads(tmp_path, launch):
+    runs = [launch(tmp_path / f"run{i}", "--duration", "2.0", "--seed", "7") for i in range(2)]
     for run in runs:
         assert run.returncode == 0, run.stdout + run.stderr
     first, second = (payloads(run.bag) for run in runs)
@@ -38,7 +36,7 @@ def test_same_seed_same_payloads(tmp_path, launch, config_file):
     for topic in first:
         assert first[topic] == second[topic], topic
 
-    # The seed matters: the estimates are noisy versions of the truth.
+    # The seed matters: the estimates are noisy (PnP) versions of the truth.
     truth = {stamp_ns(m.message.header.stamp): pose_arrays(m.message.pose)[1]
              for m in iter_messages(runs[0].bag, ["/hoop/pose_truth"])}
     for m in iter_messages(runs[0].bag, ["/hoop/pose_estimate"]):

@@ -6,15 +6,12 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hoop_bringup.bag.reader import bag_info
-from hoop_control.testing import fresh_domain_id, graph_env
 
 pytestmark = pytest.mark.slow
 
@@ -28,41 +25,20 @@ def test_negative_control_period_is_refused_naming_it(tmp_path, launch, config_f
     assert not (tmp_path / "run").exists()
 
 
-def test_arm_plant_is_not_implemented_yet(tmp_path, launch):
-    result = launch(tmp_path / "run", "--plant", "talos_arm", timeout=120)
+def test_arm_plant_refuses_the_contact_world(tmp_path, launch):
+    result = launch(tmp_path / "run", "--plant", "talos_arm", "--physics", "mujoco",
+                    timeout=120)
     assert result.returncode == 2
-    assert "talos_arm is not implemented yet" in result.stderr
+    assert "parameter 'physics'" in result.stderr and "talos_arm" in result.stderr
 
 
-def _child_of(parent: int, module: str, deadline: float) -> int:
-    """The pid of the launcher's child process running `python -m module`."""
-    while time.monotonic() < deadline:
-        for proc in Path("/proc").iterdir():
-            if not proc.name.isdigit():
-                continue
-            try:
-                cmdline = (proc / "cmdline").read_bytes().split(b"\0")
-                ppid = int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                continue
-            if ppid == parent and module.encode() in cmdline:
-                return int(proc.name)
-        time.sleep(0.1)
-    raise AssertionError(f"no child {module} of {parent}")
-
-
-def test_killed_controller_ends_the_run_with_an_error(tmp_path, launch_command):
+def test_killed_controller_ends_the_run_with_an_error(tmp_path, start_launch,
+                                                     child_pid, wait_running):
     out = tmp_path / "run"
-    proc = subprocess.Popen(launch_command(out, "--duration", "60"),
-                            env=graph_env(fresh_domain_id()), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = start_launch(out, "--duration", "60")
     try:
-        controller = _child_of(proc.pid, "hoop_control.control_node", time.monotonic() + 30)
-        sim_log = out / "logs" / "hoop_sim.log"
-        deadline = time.monotonic() + 120
-        while "lockstep:" not in (sim_log.read_text() if sim_log.exists() else ""):
-            assert time.monotonic() < deadline, "the run did not start"
-            time.sleep(0.1)
+        controller = child_pid(proc.pid, "hoop_control.control_node")
+        wait_running(out)
         time.sleep(1.0)  # mid-run
         os.kill(controller, signal.SIGKILL)
         killed = time.monotonic()
@@ -90,7 +66,8 @@ def test_controller_stop_ends_the_run_as_offline(tmp_path, launch, config_file,
     from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
     from hoop_core.scenario import initial_state
 
-    config = config_file(tmp_path / "paper.yaml", {"hoop_control": {"controller": "paper"}})
+    config = config_file(tmp_path / "paper.yaml", {"hoop_control": {
+        "controller": "paper", "estimator": "truth_samples"}})  # the offline loop's
     result = launch(tmp_path / "run", "--duration", "1.0", "--config", str(config))
     assert result.returncode == 0, result.stdout + result.stderr
     model = paper_reference[0]

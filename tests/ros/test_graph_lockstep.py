@@ -1,6 +1,7 @@
-"""The whole graph in lockstep on the paper's scenario (one 10 s run shared by the tests):
-it reproduces hoop_core's offline loop tick for tick, converges as the offline run does,
-records every topic at its rate, and reports on /diagnostics."""
+"""The whole graph in lockstep on the paper's scenario (one 10 s run shared by the tests)
+with the truth-sample estimator (set explicitly: the default is the camera, tested in
+test_graph_camera.py): it reproduces hoop_core's offline loop tick for tick, converges as
+the offline run does, records every topic at its rate, and reports on /diagnostics."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def lockstep(tmp_path_factory, launch):
     result = launch(tmp_path_factory.mktemp("lockstep") / "run", "--duration",
-                        str(DURATION), "--mode", "lockstep")
+                        str(DURATION), "--mode", "lockstep", "--estimator", "truth_samples")
     assert result.returncode == 0, result.stdout + result.stderr
     return result
 
@@ -79,7 +80,8 @@ def test_every_topic_recorded_at_its_rate(lockstep):
     assert set(TOPICS) <= set(info)
     n_ticks = round(DURATION / T) + 1
     rates = {"/pole/joint_states": 200.0, "/hoop/contact_state_truth": 200.0,
-             "/hoop/pose_truth": 200.0, "/pole/effort_cmd": 200.0, "/hoop/contact_state": 200.0,
+             "/hoop/pose_truth": 200.0, "/pole/pose_truth": 200.0, "/pole/effort_cmd": 200.0,
+             "/hoop/contact_state": 200.0,
              "/hoop/pose_estimate": 50.0, "/hoop/markers": 50.0}
     stamps: dict[str, list[int]] = {topic: [] for topic in rates}
     clock = []
@@ -98,6 +100,8 @@ def test_every_topic_recorded_at_its_rate(lockstep):
         measured = (s.size - 1) / ((s[-1] - s[0]) * 1e-9)
         assert abs(measured - rate) <= 0.01 * rate, f"{topic}: {measured} Hz"
         expected = n_ticks if rate == 200.0 else (n_ticks - 1) // 4 + 1
+        if topic == "/hoop/pose_estimate":  # the last frame is due 10 ms after the end
+            expected -= 1
         assert s.size == expected, topic
     for topic in ("/pole/wrist_wrench", "/arm/effort_cmd"):  # arm mode only
         assert info[topic]["count"] == 0
@@ -114,4 +118,7 @@ def test_diagnostics_from_every_node(graph_run):
     control = status["hoop_control"]
     assert control.level == 0 and control.number("commands") == round(DURATION / T) + 1
     assert {"xi_norm", "eta_norm", "estimate_age", "step_time_ms_mean"} & set(control.values)
-    assert status["hoop_vision_emu"].number("frames") == round(DURATION / 0.02) + 1
+    vision = status["hoop_vision_emu"]
+    assert vision.number("frames") == round(DURATION / 0.02) + 1
+    assert vision.number("published") == round(DURATION / 0.02)  # the last one not due yet
+    assert vision.number("pnp_failures") == 0 and vision.number("dropped") == 0

@@ -20,7 +20,8 @@ pytestmark = pytest.mark.slow
 
 def test_realtime_run_reports_timing_and_matches_lockstep_until_a_held_command(
         tmp_path, launch, paper_reference):
-    result = launch(tmp_path / "run", "--duration", str(DURATION), "--mode", "realtime")
+    result = launch(tmp_path / "run", "--duration", str(DURATION), "--mode", "realtime",
+                    "--estimator", "truth_samples")  # the offline loop's
     assert result.returncode == 0, result.stdout + result.stderr
     summary = result.summary
     assert summary["stop_reason"] == "completed" and summary["mode"] == "realtime"

@@ -49,7 +49,8 @@ pytestmark = pytest.mark.slow
 def run(tmp_path_factory, launch):
     """The shared 3 s lockstep run."""
     result = launch(tmp_path_factory.mktemp("replay_report") / "run", "--duration",
-                    str(DURATION), "--mode", "lockstep")
+                    str(DURATION), "--mode", "lockstep",
+                    "--estimator", "truth_samples")  # hoop-regression replays truth only
     assert result.returncode == 0, result.stdout + result.stderr
     return result
 
@@ -119,11 +120,13 @@ def test_report_metrics_equal_raw_messages(reported, raw, run):
     for field, suffix in (("position", ""), ("velocity", "_rate")):
         diff = np.array([np.array(getattr(est[s], field)) - getattr(truth[s], field)
                          for s in paired])
+        if field == "position":  # angles wrapped (the camera's theta may be 2 pi off)
+            diff[:, [0, 1, 3, 4]] = (diff[:, [0, 1, 3, 4]] + np.pi) % (2 * np.pi) - np.pi
         for i, name in enumerate(CONTACT_COORDS):
             value = float(np.sqrt(np.mean(diff[:, i] ** 2)))
             assert rep["estimation"][f"{name}{suffix}_rms"] == pytest.approx(value, rel=1e-12)
     assert rep["estimation"]["psi_rms"] > 0.0  # the estimate is propagated between samples
-    assert rep["torque"] is None  # ideal plant: no /arm/effort_cmd
+    assert rep["arm"] is None  # ideal plant: no arm figures
 
 
 def test_report_errors(run, tmp_path, capsys):

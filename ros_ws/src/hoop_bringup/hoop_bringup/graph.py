@@ -17,6 +17,7 @@ TOPICS: dict[str, str] = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/pole/joint_states": "sensor_msgs/msg/JointState",
     "/hoop/pose_truth": "geometry_msgs/msg/PoseStamped",
+    "/pole/pose_truth": "geometry_msgs/msg/PoseStamped",
     "/hoop/contact_state_truth": "sensor_msgs/msg/JointState",
     "/pole/wrist_wrench": "geometry_msgs/msg/WrenchStamped",
     "/hoop/pose_estimate": "geometry_msgs/msg/PoseWithCovarianceStamped",

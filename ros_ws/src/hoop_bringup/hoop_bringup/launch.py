@@ -2,7 +2,8 @@
 recorder) as separate processes, show its progress, stop it, and summarize the run.
 
     hoop-launch [--duration S] [--mode lockstep|realtime] [--plant ideal|talos_arm]
-                [--physics model|mujoco]
+                [--arm-scenario NAME] [--physics model|mujoco]
+                [--estimator camera|truth_samples]
                 [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
                 [--real-time-factor X] [--quiet]
 
@@ -10,11 +11,18 @@ Parameters: the nodes' config files (hoop_control/config/graph.yaml for the whol
 then each package's config/default.yaml), then --config FILE (a ROS params file: a `/**`
 block for every node and/or blocks named after nodes), then the options; checked before
 anything starts (exit 2 with the parameter named). The merged result is written to
-<run>/params.yaml and given to every node (``--ros-args --params-file``).
+<run>/params.yaml and given to every node (``--ros-args --params-file``). With plant
+talos_arm (TALOS's arm holds the pole: `--plant talos_arm`, or `plant` in a config file)
+every node gets the arm scenario's (`--arm-scenario`, default graph.yaml's arm_scenario)
+control_period and vision_period, hoop_sim its plant_dt (1 ms: the offline arm loop's);
+hoop_control takes its spin and targets from it.
 
 The run folder (default runs/<date>-<time>-<mode>/) receives the bag of every topic
 (bag/, MCAP rosbag2), the nodes' output (logs/<node>.log), params.yaml, summary.json (the
-keys of hoop-offline's, computed from the bag) and timeseries.npz.
+keys of hoop-offline's, computed from the bag; on the arm also `arm`: per joint the peak
+torque and speed as fractions of the limits, the margins to the position limits and
+the saturated periods, the manipulability along the run and the saturation counts of
+hoop_control's shaping and of hoop_sim) and timeseries.npz.
 
 The run ends when hoop_sim ends (duration reached, plant or controller stop; exit 0), on
 Ctrl-C (exit 130) or when a node dies (exit 1, naming it). Stopping is ordered: hoop_sim,
@@ -44,12 +52,20 @@ from hoop_bringup import dds
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.reader import bag_info
 from hoop_bringup.bag.recover import recover
-from hoop_bringup.run_data import GraphRun, NodeStatus, summarize_run
+from hoop_bringup.run_data import (
+    GraphRun,
+    NodeStatus,
+    arm_summary,
+    estimation_errors,
+    summarize_run,
+)
 from hoop_control import control_node
+from hoop_control.hoop_estimators import ESTIMATORS
 from hoop_control.msg_conv import DIAGNOSTICS, GRAPH_QOS
 from hoop_control.node_support import (
     COMMON_SPECS,
     GRAPH_CONFIG,
+    PLANTS,
     BackgroundNode,
     ParameterError,
     ParamSpec,
@@ -57,6 +73,8 @@ from hoop_control.node_support import (
     config_file,
     parse_subscriber_counts,
 )
+from hoop_core.arm.feasibility import ARM_SCENARIOS
+from hoop_core.params import CONTACT_COORDS
 from hoop_core.report.metrics import jsonable
 from hoop_core.timeseries import save_timeseries
 from hoop_sim import sim_node
@@ -101,7 +119,7 @@ class NodeProcess:
 GRAPH = (
     NodeProcess(RECORDER, "hoop_bringup.recorder", None, nice=RECORDER_NICE),
     NodeProcess("hoop_vision_emu", "hoop_vision_emu.vision_node", "hoop_vision_emu",
-                vision_node.SPECS),
+                vision_node.SPECS, vision_node.VisionSettings),
     NodeProcess("hoop_control", "hoop_control.control_node", "hoop_control",
                 control_node.SPECS, control_node.ControlSettings),
     NodeProcess("hoop_sim", "hoop_sim.sim_node", "hoop_sim", sim_node.SPECS,
@@ -175,17 +193,31 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
             params[node.name]["mode"] = args.mode
         if args.real_time_factor is not None:
             params[node.name]["real_time_factor"] = args.real_time_factor
+    for node in (SIM, CONTROL, VISION):  # the nodes declaring them (check_parameters)
+        if args.plant is not None:
+            params[node]["plant"] = args.plant
+        if args.arm_scenario is not None:
+            params[node]["arm_scenario"] = args.arm_scenario
     sim = params[SIM]
+    if sim.get("plant") == "talos_arm":  # the scenario fixes the rates of the whole graph
+        scenario = ARM_SCENARIOS.get(sim.get("arm_scenario"))
+        if scenario is None:
+            raise LaunchError(f"unknown arm scenario {sim.get('arm_scenario')!r}; expected one "
+                              f"of {sorted(ARM_SCENARIOS)}")
+        for node in GRAPH:
+            params[node.name]["control_period"] = scenario.control_period
+            params[node.name]["vision_period"] = scenario.vision_period
+        sim["plant_dt"] = scenario.timing.plant_dt  # the arm's RK4 step, as offline
     if args.duration is not None:
         sim["duration"] = args.duration
-    if args.plant is not None:
-        sim["plant"] = args.plant
     if args.physics is not None:
         sim["physics"] = args.physics
     if args.init:
         sim["initial_state"] = " ".join([str(sim.get("initial_state", "")), *args.init]).strip()
     if args.seed is not None:
         params[VISION]["seed"] = args.seed
+    if args.estimator is not None:
+        params[CONTROL]["estimator"] = args.estimator
     params[RECORDER]["output"] = str(bag_dir)
 
 
@@ -357,11 +389,16 @@ def build_parser() -> argparse.ArgumentParser:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, help="sim time to run [s] (0: until Ctrl-C)")
     parser.add_argument("--mode", choices=("lockstep", "realtime"), help="clock mode")
-    parser.add_argument("--plant", choices=sim_node.PLANTS, help="plant model")
+    parser.add_argument("--plant", choices=PLANTS,
+                        help="plant model: the ideal pole or TALOS's arm holding it")
+    parser.add_argument("--arm-scenario", choices=sorted(ARM_SCENARIOS),
+                        help="plant talos_arm: the arm scenario (docs/arm.md)")
     parser.add_argument("--physics", choices=sim_node.PHYSICS,
                         help="the plant's physics: the rolling model or MuJoCo's contact world")
     parser.add_argument("--seed", type=int,
-                        help="seed of the vision noise (hoop_vision_emu noise: true)")
+                        help="seed of the camera's pixel noise and frame drops")
+    parser.add_argument("--estimator", choices=ESTIMATORS,
+                        help="hoop_control's hoop estimator (default: camera)")
     parser.add_argument("--init", nargs="*", default=[], metavar="NAME=VALUE",
                         help="initial state overrides, as hoop-offline --init")
     parser.add_argument("--config", type=Path, help="ROS params file with overrides")
@@ -516,7 +553,7 @@ class Launch:
         if bag is None:
             return None
         sim, control = self.settings[SIM], self.settings[CONTROL]
-        run = GraphRun.read(bag, sim.model, sim.control_period)
+        run = GraphRun.read(bag, sim.model, sim.control_period, arm=sim.arm)
         stop_reason = run.stop_reason() or "unknown (hoop_sim reported none)"
         if self.failure:
             stop_reason = f"error: {self.failure}; hoop_sim: {stop_reason}"
@@ -529,7 +566,15 @@ class Launch:
             physics=sim.physics, mode=self.mode, bag=str(bag), wall_time=wall,
             exit_codes={name: code for name, code in exits.items()},
             message_counts={t["name"]: t["count"] for t in bag_info(bag)["topics"]},
+            contact_loss={k: v for k, v in run.status.get(SIM, NodeStatus(0, "")).values.items()
+                          if k.startswith("contact_loss")},
+            dropped_messages={name: status.number("dropped_messages")
+                              for name, status in run.status.items()},
+            invalid_messages_in_bag=run.skipped,
+            estimator=control.estimator, estimation=estimation_errors(bag),
         )
+        if run.arm is not None:
+            summary["arm"] = arm_summary(run)
         (self.out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
         if run.trajectory.t.size:
             save_timeseries(self.out / "timeseries.npz", run.trajectory, sim.model.pole_dofs)
@@ -538,6 +583,16 @@ class Launch:
         print(f"stop reason: {summary['stop_reason']}")
         for key in (*SUMMARY_KEYS, *keys):
             print(f"  {key:24s} {summary.get(key)}")
+        if "arm" in summary:
+            arm = summary["arm"]
+            print(f"arm ({arm['scenario']}): peak |tau|/limit {arm.get('peak_effort_ratio')}, "
+                  f"peak |qdot|/limit {arm.get('peak_velocity_ratio')}, least position "
+                  f"margin {arm.get('least_limit_margin')} rad; {arm['saturation']}; "
+                  f"hoop_sim saturated {arm['sim_saturated_steps']} periods")
+        estimation = summary["estimation"]
+        print(f"estimation ({control.estimator}) RMS over the last 10 s, q_c then the rates: "
+              + " ".join(f"{name} {estimation[f'{name}_tail_rms']:.3g}"
+                         for name in (*CONTACT_COORDS, "gamma_rate", "psi_rate")))
         return summary
 
 

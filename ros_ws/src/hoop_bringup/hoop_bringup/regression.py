@@ -8,7 +8,8 @@ hoop_control parameters (params.yaml, see hoop_bringup.report.RunSource), change
 --set (a YAML value, e.g. ``--set controller=paper`` or ``--set z_od=0.25``), on a DDS
 domain of its own. Its inputs are the recorded /hoop/contact_state_truth and
 /pole/joint_states, republished byte for byte in stamp order with the lockstep handshake:
-tick k's states, then wait for the command of tick k, then tick k+1 (no timers). (The
+tick k's states and /clock = t_k (as hoop_sim: the controller refuses inputs far ahead of
+its clock), then wait for the command of tick k, then tick k+1 (no timers). (The
 estimator truth_samples uses no /hoop/pose_estimate.) The commands are paired with the
 recorded /pole/effort_cmd by stamp.
 
@@ -34,6 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hoop_bringup.bag.errors import BagError
@@ -41,12 +43,14 @@ from hoop_bringup.bag.reader import iter_messages, iter_raw
 from hoop_bringup.launch import CONTROL, LaunchError, check_parameters, write_params
 from hoop_bringup.report import ReportError, RunSource
 from hoop_control.msg_conv import (
+    CLOCK,
     GRAPH_QOS,
     HOOP_CONTACT_STATE_TRUTH,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
     stamp_ns,
 )
+from hoop_control.msg_conv import stamp as to_stamp
 from hoop_control.node_support import BackgroundNode
 from hoop_control.testing import start_node, stop_node
 
@@ -127,6 +131,7 @@ class _Replayer(BackgroundNode):
         super().__init__("hoop_regression", domain_id)
         self.publishers = {t: self.node.create_publisher(JointState, t, GRAPH_QOS)
                            for t in INPUTS}
+        self.clock = self.node.create_publisher(Clock, CLOCK, GRAPH_QOS)
         self.commands: dict[int, np.ndarray] = {}
         self._arrived = threading.Condition()
         self._subscription = self.node.create_subscription(
@@ -139,7 +144,8 @@ class _Replayer(BackgroundNode):
 
     def matched(self) -> bool:
         """The controller subscribes to our inputs and publishes to us."""
-        return (all(p.get_subscription_count() for p in self.publishers.values())
+        return (all(p.get_subscription_count()
+                    for p in (*self.publishers.values(), self.clock))
                 and self._subscription.get_publisher_count() > 0)
 
     def wait_command(self, stamp: int, timeout: float) -> bool:
@@ -190,6 +196,7 @@ def regression_replay(source: RunSource, overrides: dict[str, Any] | None = None
             for stamp, inputs in ticks:
                 for topic, data in inputs:
                     replayer.publishers[topic].publish(data)
+                replayer.clock.publish(Clock(clock=to_stamp(stamp)))
                 fed += 1
                 if not replayer.wait_command(stamp, command_timeout):
                     state = "running" if proc.poll() is None else f"exit code {proc.poll()}"

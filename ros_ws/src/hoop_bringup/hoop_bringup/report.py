@@ -8,7 +8,11 @@ labelled by their folder names), report.json and report.md (a Markdown table) wi
 run: the convergence metrics of summary.json (hoop_core.report.metrics.summarize), the
 contact margin, the estimation errors (/hoop/contact_state against
 /hoop/contact_state_truth, paired by stamp: RMS per coordinate, of the position and of
-the rate) and, if /arm/effort_cmd has messages (arm mode), the torque usage per joint.
+the rate) and, for a run on TALOS's arm (plant talos_arm), the arm's figures
+(hoop_bringup.run_data.arm_summary: per joint the peak torque and speed as fractions of
+the limits, the margins to the position limits, the saturated periods; the
+manipulability range; the saturation counts) and the figure arm_joints.png (their
+envelopes over the run, hoop_core.arm.figures).
 --render-3d: also a 3D picture of the run from /hoop/markers (hoop_bringup.render).
 
 A run is a run folder of hoop-launch (its bag/ and params.yaml) or a bag (directory or
@@ -29,11 +33,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.metadata import METADATA_FILE
-from hoop_bringup.bag.reader import iter_messages
 from hoop_bringup.launch import (
     CONTROL,
     SIM,
@@ -43,15 +44,13 @@ from hoop_bringup.launch import (
     read_params_file,
 )
 from hoop_bringup.render import render_3d
-from hoop_bringup.run_data import GraphRun, summarize_run
-from hoop_control.msg_conv import HOOP_CONTACT_STATE, HOOP_CONTACT_STATE_TRUTH, stamp_ns
-from hoop_core.params import CONTACT_COORDS
+from hoop_bringup.run_data import GraphRun, arm_summary, estimation_errors, summarize_run
+from hoop_core.arm.figures import plot_arm_joints
 from hoop_core.report.figures import write_figures
 from hoop_core.report.metrics import jsonable
 
 PROG = "hoop-report"
 EXIT_OK, EXIT_ERROR = 0, 2
-ARM_EFFORT_CMD = "/arm/effort_cmd"
 PARAMS_FILE = "params.yaml"
 CONVERGENCE_KEYS = ("duration", "stop_reason", "gamma_dot_err_max", "z_o_err_max",
                     "psi_abs_max", "phi_abs_max", "pole_xy_abs_max", "pole_alpha_abs_max",
@@ -99,47 +98,9 @@ class RunSource:
         """The run's trajectory from the bag (BagError if unreadable)."""
         sim = self.settings[SIM]
         try:
-            return GraphRun.read(self.bag, sim.model, sim.control_period)
+            return GraphRun.read(self.bag, sim.model, sim.control_period, arm=sim.arm)
         except ValueError as exc:
             raise ReportError(str(exc)) from None
-
-
-def _rms(values: np.ndarray) -> float:
-    """Root mean square over rows per column (nan per column if there are no rows)."""
-    if not len(values):
-        return math.nan
-    return float(np.sqrt(np.mean(np.square(values))))
-
-
-def estimation_errors(bag: str | Path) -> dict[str, Any]:
-    """/hoop/contact_state minus /hoop/contact_state_truth paired by stamp: the number of
-    pairs and, per contact coordinate, the RMS error of the position and of the rate."""
-    series: dict[str, dict[int, Any]] = {HOOP_CONTACT_STATE: {}, HOOP_CONTACT_STATE_TRUTH: {}}
-    for item in iter_messages(bag, list(series)):
-        series[item.topic][stamp_ns(item.message.header.stamp)] = item.message
-    est, truth = series[HOOP_CONTACT_STATE], series[HOOP_CONTACT_STATE_TRUTH]
-    stamps = sorted(set(est) & set(truth))
-    errors: dict[str, Any] = {"pairs": len(stamps)}
-    for field, suffix in (("position", ""), ("velocity", "_rate")):
-        diff = np.array([np.subtract(getattr(est[s], field), getattr(truth[s], field))
-                         for s in stamps]).reshape(len(stamps), -1)
-        for i, name in enumerate(CONTACT_COORDS):
-            errors[f"{name}{suffix}_rms"] = _rms(diff[:, i]) if diff.shape[1] > i else math.nan
-    return errors
-
-
-def torque_usage(bag: str | Path) -> dict[str, Any] | None:
-    """Per joint of /arm/effort_cmd: max |tau| and RMS tau [N m]; None without messages."""
-    efforts, names = [], None
-    for item in iter_messages(bag, [ARM_EFFORT_CMD]):
-        names = list(item.message.name)
-        efforts.append(list(item.message.effort))
-    if not efforts:
-        return None
-    tau = np.array(efforts)
-    return {"commands": len(efforts),
-            "joints": {name: {"abs_max": float(np.abs(tau[:, i]).max()),
-                              "rms": _rms(tau[:, i])} for i, name in enumerate(names)}}
 
 
 def run_report(source: RunSource) -> tuple[dict[str, Any], GraphRun]:
@@ -160,7 +121,7 @@ def run_report(source: RunSource) -> tuple[dict[str, Any], GraphRun]:
         "convergence": {key: summary.get(key) for key in CONVERGENCE_KEYS},
         "contact_margin": margin,
         "estimation": estimation_errors(source.bag),
-        "torque": torque_usage(source.bag),
+        "arm": None if run.arm is None else arm_summary(run),
     }
     return report, run
 
@@ -182,10 +143,14 @@ def _rows(report: dict[str, Any]) -> dict[str, object]:
     for section in ("convergence", "contact_margin", "estimation"):
         for key, value in report[section].items():
             rows[f"{section} / {key}"] = value
-    if report["torque"] is not None:
-        for joint, usage in report["torque"]["joints"].items():
-            for key, value in usage.items():
-                rows[f"torque / {joint} {key}"] = value
+    if report["arm"] is not None:
+        for key, value in report["arm"].items():
+            if key == "joints":
+                for joint, figures in value.items():
+                    for name, figure in figures.items():
+                        rows[f"arm / {joint} {name}"] = figure
+            elif key != "binding":
+                rows[f"arm / {key}"] = value
     return rows
 
 
@@ -206,15 +171,21 @@ def markdown(reports: Sequence[dict[str, Any]]) -> str:
 def write_report(sources: Sequence[RunSource], out: Path) -> dict[str, Any]:
     """Figures, report.json and report.md of the runs into out; returns report.json's data."""
     out.mkdir(parents=True, exist_ok=True)
-    reports, runs = [], []
+    reports, runs, arm_runs = [], [], []
     for source in sources:
         report, run = run_report(source)
         reports.append(report)
         runs.append((source.label, run.trajectory))
+        arm_runs.append((source.label, run.arm))
     sim, control = sources[0].settings[SIM], sources[0].settings[CONTROL]
     gains = control.config.backstepping
     figures = write_figures(runs, sim.model.params, sim.model.pole_dofs, gains.gamma_dot_d,
                             gains.z_od, out)
+    for i, (label, arm_run) in enumerate(arm_runs):
+        if arm_run is not None and arm_run.log.tau.shape[0] >= 1:
+            name = "arm_joints.png" if i == 0 else f"arm_joints_{i + 1}.png"
+            figures.append(plot_arm_joints(arm_run, out / name,
+                                           f"{label}: the arm ({arm_run.saturation})"))
     data = {"runs": reports, "figures": [p.name for p in figures]}
     (out / "report.json").write_text(json.dumps(jsonable(data), indent=2) + "\n")
     (out / "report.md").write_text(markdown(reports))

@@ -4,12 +4,15 @@
 # node loads this file.
 /**:
   ros__parameters:
-    estimator: truth_samples    # truth_samples (the true hoop state at the vision instants) | camera (later)
+    estimator: camera           # camera (/hoop/pose_estimate + filter) | truth_samples (the true hoop state at the vision instants)
     controller: default         # default (working law, SPEC section 7) | paper (as printed)
     nullspace: true             # false: plain NPFL (u_q = 0)
     gamma_dot_d: 0.0            # rad/s; 0 = the paper's 4 pi r_p / l_h
     z_od: 0.3                   # m
     input_timeout: 10.0         # s (wall), lockstep: wait for a missing input of a tick
+    hold_after: 0.2             # s: safe hold (pole still, hoop released) once the hoop estimate (camera) or, realtime, the pole state is stale this long
     # Start-up handshake: subscribe to the states only once the commands reach hoop_sim
     # and the recorder, and the estimate the recorder.
     wait_for_subscribers: "/pole/effort_cmd:2 /hoop/contact_state:1"
+    # plant: talos_arm: hoop_sim applies /arm/effort_cmd; /pole/effort_cmd is the record of u.
+    arm_wait_for_subscribers: "/pole/effort_cmd:1 /arm/effort_cmd:2"

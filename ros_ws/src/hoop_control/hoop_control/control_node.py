@@ -1,25 +1,46 @@
 """``hoop_control``: the paper's controller (hoop_core HoopController) and the hoop state
 estimator, at the control rate.
 
-Inputs: /pole/joint_states (q_p, qp_dot: measured), /hoop/contact_state_truth (estimator
-`truth_samples`: the true hoop state, used only at the vision instants, every
-vision_period). Outputs per tick k: /pole/effort_cmd (effort = u, stamped t_k, the tick
-the command is for), /hoop/contact_state (the estimate used for u: q_c and its rates).
+Inputs: /pole/joint_states (q_p, qp_dot: measured), and by estimator (hoop_control.
+hoop_estimators; both are subscribed, the other one is ignored): `camera` (default)
+/hoop/pose_estimate (the vision node's PnP poses stamped with the exposure, published
+vision_latency later, "no estimate" frames included), `truth_samples`
+/hoop/contact_state_truth (the true hoop state, used only at the vision instants).
+Outputs per tick k: /pole/effort_cmd (effort = u, stamped t_k, the tick the command is
+for), /hoop/contact_state (the estimate used for u: q_c and its rates; effort = the
+standard deviations of q_c (camera), header.frame_id "stale" while the camera estimate
+is stale; not published before the first estimate).
 
-Per tick, exactly as hoop_core.closed_loop.run_closed_loop: predict the estimate from the
-previous tick with its v_p; at a vision instant, correct it with the sample; u_k =
-HoopController.step(k T, estimate + measured pole state).
+Per tick, exactly as hoop_core.closed_loop.run_closed_loop: the estimator predicts from
+the previous tick (v_p, and u for the camera's trapezoid), takes the hoop inputs due by
+tick k (the sample of a vision instant, or the frames with exposure + latency <= t_k);
+u_k = HoopController.step(k T, estimate + measured pole state), u_k = 0 while there is
+no estimate yet (the first frame is late by the latency, and the camera's estimate waits
+for its rates: the second frame, or from tick 0 on the arm, handed the orbit's state).
 
 Modes:
-- lockstep: message-driven. Tick k is computed as soon as its joint state (and, at a
-  vision instant, its hoop sample) has arrived, in tick order; an input missing for
+- lockstep: message-driven. Tick k is computed as soon as its joint state and the hoop
+  inputs due by then have arrived, in tick order; an input missing for
   input_timeout (wall) ends the node with exit code 1, naming the topic.
 - realtime: a timer of period control_period on the node's clock computes from the
   latest state (each state at most once). With use_sim_time (the default) that clock is
   /clock, which hoop_sim paces to the wall clock and publishes after each tick's states:
   the timer fires once per tick, just after the states (so it follows real_time_factor
   without knowing it); the first state is answered on arrival. Timer periods without a
-  new state, skipped states and missing vision samples are counted.
+  new state, skipped states and missing hoop inputs are counted.
+
+Arm mode (`plant: talos_arm`, with arm_scenario, grasp and pole_mass as hoop_sim's):
+/pole/joint_states carries TALOS's 7 arm joints; the pole state for the controller and the
+estimator is their forward kinematics (hoop_core.arm.talos.TalosArm.pole_state); the
+controller runs on the scenario's xy_rxry model (Table I's apparent pole, the scenario's
+hoop; gamma_dot_d 0 = the scenario's, z_od must be the scenario's); its u and the tick's
+/pole/wrist_wrench (a further lockstep input) go through the inertia shaping
+(hoop_control.arm_mode, hoop_core.arm.arm_mode.ArmModeController) into joint torques
+published on /arm/effort_cmd (stamped t_k, after /pole/effort_cmd, which is then the record
+of u). Torque saturation, measured joints beyond their limits (or in the shaping's limit
+zone) and singular postures are counted on /diagnostics (`arm_...`; level WARN once any
+happened; the first of each kind is logged); a singular shaping task stops the node as
+the control law's domain does.
 
 When the control law leaves its domain the node stops commanding and reports
 stop_reason (`controller: ... at t = ... s`) on /diagnostics at level ERROR: hoop_sim
@@ -36,31 +57,45 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from hoop_control.arm_mode import ArmInputs
+from hoop_control.hoop_estimators import ESTIMATORS, make_estimator
+from hoop_control.input_guard import check_not_future
 from hoop_control.msg_conv import (
+    ARM_EFFORT_CMD,
     HOOP_CONTACT_STATE,
     HOOP_CONTACT_STATE_TRUTH,
+    HOOP_POSE_ESTIMATE,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
+    POLE_WRIST_WRENCH,
     MessageError,
     joint_arrays,
     joint_state,
     period_ns,
+    pose_estimate_arrays,
     stamp_ns,
+    wrench_array,
 )
 from hoop_control.node_support import (
+    ARM_SPECS,
     CONTROL_PERIOD_SPEC,
     ERROR,
     MODE_SPEC,
     OK,
     POLE_DOFS_SPEC,
+    VISION_LATENCY_SPEC,
     VISION_PERIOD_SPEC,
+    WARN,
     GraphNode,
     ParamSpec,
+    arm_setup,
     run_node,
 )
+from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
 from hoop_core.closed_loop import LoopTiming
 from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import (
@@ -69,18 +104,24 @@ from hoop_core.control.controller import (
     HoopController,
     paper_gamma_dot_d,
 )
-from hoop_core.estimation.hoop_propagator import HoopStatePropagator
+from hoop_core.control.safe_hold import SafeHold
+from hoop_core.estimation.camera_estimator import HoopEstimate
+from hoop_core.estimation.loop_estimators import hold_output
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
 
 NODE_NAME = "hoop_control"
-ESTIMATORS = ("truth_samples", "camera")
 _WATCHDOG_PERIOD_S = 0.05
+STALE_FRAME = "stale"  # /hoop/contact_state header.frame_id of a stale estimate
+# An input stamped more than this many ticks ahead of the node's clock (/clock follows the
+# states by one tick) is from the future: dropped.
+INPUT_AHEAD_TICKS = 10
 
 ESTIMATOR_SPEC = ParamSpec(
     "estimator", Parameter.Type.STRING,
-    "hoop state source: truth_samples (the true hoop state at the vision instants, "
-    "propagated in between) or camera (later issue)", choices=ESTIMATORS)
+    "hoop state source: camera (/hoop/pose_estimate, inverse kinematics and the delayed-"
+    "measurement filter) or truth_samples (the true hoop state at the vision instants, "
+    "propagated in between)", choices=ESTIMATORS)
 GAMMA_DOT_D_SPEC = ParamSpec("gamma_dot_d", Parameter.Type.DOUBLE,
                              "desired hoop rate, 0 = the paper's 4 pi r_p / l_h", "rad/s",
                              0.0, 100.0)
@@ -88,9 +129,11 @@ Z_OD_SPEC = ParamSpec("z_od", Parameter.Type.DOUBLE, "desired hoop height on the
                       -10.0, 10.0)
 SPECS = (
     MODE_SPEC,
+    *ARM_SPECS,
     POLE_DOFS_SPEC,
     CONTROL_PERIOD_SPEC,
     VISION_PERIOD_SPEC,
+    VISION_LATENCY_SPEC,
     ESTIMATOR_SPEC,
     ParamSpec("controller", Parameter.Type.STRING,
               "control law: default (the working law, SPEC section 7) or paper (as printed)",
@@ -101,6 +144,10 @@ SPECS = (
     Z_OD_SPEC,
     ParamSpec("input_timeout", Parameter.Type.DOUBLE,
               "lockstep: wall time to wait for a missing input of a started tick", "s",
+              0.01, 3600.0),
+    ParamSpec("hold_after", Parameter.Type.DOUBLE,
+              "safe hold (pole held still, hoop released) once the hoop estimate has been "
+              "stale, or (realtime) no new pole state has come, for this long", "s",
               0.01, 3600.0),
 )
 
@@ -116,22 +163,30 @@ class ControlSettings:
     period_ns: int
     ticks_per_frame: int
     input_timeout: float
+    estimator: str
+    latency: float
+    hold_after: float
+    arm: ArmSetup | None = None  # plant talos_arm
 
     @classmethod
     def from_params(cls, values: dict) -> ControlSettings:
         """Settings from checked parameter values; raises ParameterError (ValueError)."""
-        if values["estimator"] != "truth_samples":
-            raise ESTIMATOR_SPEC.not_implemented(values["estimator"], "truth_samples")
         T, T_v = values["control_period"], values["vision_period"]
         try:
             ns = period_ns(T, "control_period")
             timing = LoopTiming(control_period=T, vision_period=T_v, plant_dt=T)
         except ValueError as exc:
             raise VISION_PERIOD_SPEC.error(str(exc)) from None
-        params = Params.paper()
+        arm = arm_setup(values)
+        params = Params.paper() if arm is None else arm.scenario.params
         if abs(values["z_od"]) >= 0.5 * params.l_p:
             raise Z_OD_SPEC.error(f"{values['z_od']} m is off the pole (l_p = {params.l_p} m)")
-        gamma_dot_d = values["gamma_dot_d"] or paper_gamma_dot_d(params.r_p, params.l_h)
+        if arm is not None and abs(values["z_od"] - arm.scenario.z_od) > 1e-12:
+            raise Z_OD_SPEC.error(f"{values['z_od']} m, but arm scenario {arm.scenario.name} "
+                                  f"(and its grasp) has z_od = {arm.scenario.z_od} m")
+        default_gamma_dot_d = (paper_gamma_dot_d(params.r_p, params.l_h) if arm is None
+                               else arm.scenario.gamma_dot_d)
+        gamma_dot_d = values["gamma_dot_d"] or default_gamma_dot_d
         config = ControllerConfig.preset(values["controller"], gamma_dot_d, values["z_od"])
         return cls(
             mode=values["mode"],
@@ -139,6 +194,8 @@ class ControlSettings:
             config=dataclasses.replace(config, nullspace=values["nullspace"]),
             control_period=T, period_ns=ns, ticks_per_frame=timing.ticks_per_frame,
             input_timeout=values["input_timeout"],
+            estimator=values["estimator"], latency=values["vision_latency"],
+            hold_after=values["hold_after"], arm=arm,
         )
 
 
@@ -150,14 +207,20 @@ class ControlNode(GraphNode):
         self.settings = s = ControlSettings.from_params(self.params)
         self.model = s.model
         self._pole_names = self.model.pole_names
+        self.arm = None if s.arm is None else ArmInputs(ArmModeController(s.arm))
+        # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
+        self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
         self.controller = HoopController(self.model, s.config)  # periodic LQR design
-        self.estimator = HoopStatePropagator(self.model.params)
+        self.estimator = make_estimator(s.estimator, self.model, s.control_period,
+                                        s.ticks_per_frame, s.latency, s.arm)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)
-        # Inputs by tick: pole (q_p, qp_dot) and hoop samples (q_c, nu_h) at vision ticks.
+        if self.arm is not None:
+            self._pub_arm = self.graph_publisher(JointState, ARM_EFFORT_CMD)
+            self.use_arm_handshake()
+        # Pole states (q_p, qp_dot) by tick; the hoop inputs are the estimator's.
         self._pole: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._samples: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._next_tick: int | None = None  # lockstep: the tick to compute next
         self._latest: tuple[int, np.ndarray, np.ndarray] | None = None  # realtime
         self._blocked_since_ns: int | None = None
@@ -168,7 +231,9 @@ class ControlNode(GraphNode):
         self._step_times_ns: list[int] = []
         self._idle_timer_periods = 0
         self._skipped_states = 0
-        self._missing_samples = 0
+        self._hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
+        self._safe_hold: SafeHold | None = None  # once the inputs went stale (latched)
+        self._idle_streak = 0  # realtime: timer periods in a row without a new pole state
         self._control_timer = None
         self.start_when_subscribed(self._subscribe_inputs)
 
@@ -177,6 +242,9 @@ class ControlNode(GraphNode):
         plant, which waits for these subscriptions, then starts."""
         self.graph_subscription(JointState, POLE_JOINT_STATES, self._on_pole_state)
         self.graph_subscription(JointState, HOOP_CONTACT_STATE_TRUTH, self._on_sample)
+        self.graph_subscription(PoseWithCovarianceStamped, HOOP_POSE_ESTIMATE, self._on_frame)
+        if self.arm is not None:
+            self.graph_subscription(WrenchStamped, POLE_WRIST_WRENCH, self._on_wrench)
         if self.settings.mode == "lockstep":
             self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
         else:
@@ -185,25 +253,33 @@ class ControlNode(GraphNode):
 
     # ---- inputs ----------------------------------------------------------------------------
     def _tick_of(self, msg: JointState, topic: str) -> int:
+        """The control tick of msg's stamp: on the control grid, later than the topic's
+        last one and at most INPUT_AHEAD_TICKS ahead of the node's clock; raises
+        MessageError (the message is then dropped)."""
         t_ns = stamp_ns(msg.header.stamp)
         k, rest = divmod(t_ns, self.settings.period_ns)
         if rest:
             raise MessageError(
                 f"{topic}: stamp {t_ns} ns is not on the control grid of "
-                f"{self.settings.control_period} s (control_period differs from hoop_sim's?)"
-            )
+                f"{self.settings.control_period} s (control_period differs from hoop_sim's?)",
+                "off_grid")
+        self.inputs.accept_stamp(topic, t_ns, now_ns=self.clock_ns(),
+                                 tolerance_ns=INPUT_AHEAD_TICKS * self.settings.period_ns)
         return k
 
     def _on_pole_state(self, msg: JointState) -> None:
         if self.exit_code is not None or self.stop_reason is not None:
             return
         try:
-            k = self._tick_of(msg, POLE_JOINT_STATES)
-            q_p, qp_dot = joint_arrays(msg, self._pole_names, ("position", "velocity"),
+            q_p, qp_dot = joint_arrays(msg, self._joint_names, ("position", "velocity"),
                                        POLE_JOINT_STATES)
+            k = self._tick_of(msg, POLE_JOINT_STATES)
         except MessageError as exc:
-            self.fail(str(exc))
+            self.drop(POLE_JOINT_STATES, exc)
             return
+        if self.arm is not None:  # the arm's joints: the pole by forward kinematics
+            q_p, qp_dot = self.arm.joints(k, q_p, qp_dot)
+        self.estimator.pole(k, q_p)
         if self.settings.mode == "lockstep":
             self._pole[k] = (q_p, qp_dot)
             self._step_ready()
@@ -217,15 +293,49 @@ class ControlNode(GraphNode):
         if self.exit_code is not None or self.stop_reason is not None:
             return
         try:
-            k = self._tick_of(msg, HOOP_CONTACT_STATE_TRUTH)
-            if k % self.settings.ticks_per_frame:
-                return  # not a vision instant
             q_c, rates = joint_arrays(msg, CONTACT_COORDS, ("position", "velocity"),
                                       HOOP_CONTACT_STATE_TRUTH)
+            k = self._tick_of(msg, HOOP_CONTACT_STATE_TRUTH)
         except MessageError as exc:
-            self.fail(str(exc))
+            self.drop(HOOP_CONTACT_STATE_TRUTH, exc)
             return
-        self._samples[k] = (q_c, rates[:2])
+        self.estimator.sample(k, q_c, rates[:2])
+        self._hoop_input_in()
+
+    def _on_frame(self, msg: PoseWithCovarianceStamped) -> None:
+        if self.exit_code is not None or self.stop_reason is not None:
+            return
+        # Not through _tick_of's stamp-order guard: the estimator handles (and counts)
+        # duplicate and out-of-order frames itself, and fuses a late one while it can; a
+        # frame from the future would mask the real one (a duplicate then): dropped.
+        try:
+            t_ns = check_not_future(HOOP_POSE_ESTIMATE, stamp_ns(msg.header.stamp),
+                                    self.clock_ns(),
+                                    INPUT_AHEAD_TICKS * self.settings.period_ns)
+            k, rest = divmod(t_ns, self.settings.period_ns)
+            if rest:
+                raise MessageError(f"{HOOP_POSE_ESTIMATE}: exposure {t_ns} ns is not on the "
+                                   f"control grid", "off_grid")
+            self.estimator.frame(k, pose_estimate_arrays(msg, HOOP_POSE_ESTIMATE))
+        except ValueError as exc:  # MessageError, or off the vision grid
+            self.drop(HOOP_POSE_ESTIMATE, exc if isinstance(exc, MessageError)
+                      else MessageError(str(exc), "off_grid"))
+            return
+        self._hoop_input_in()
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        if self.exit_code is not None or self.stop_reason is not None:
+            return
+        try:
+            wrench = wrench_array(msg, POLE_WRIST_WRENCH)
+            k = self._tick_of(msg, POLE_WRIST_WRENCH)
+        except MessageError as exc:
+            self.drop(POLE_WRIST_WRENCH, exc)
+            return
+        self.arm.wrench(k, wrench)
+        self._hoop_input_in()
+
+    def _hoop_input_in(self) -> None:
         if self.settings.mode == "lockstep":
             self._step_ready()
         elif not self._commands:
@@ -238,17 +348,13 @@ class ControlNode(GraphNode):
             k = self._next_tick if self._next_tick is not None else min(self._pole, default=None)
             if k is None or k not in self._pole:
                 break
-            vision = k % self.settings.ticks_per_frame == 0
-            if not (vision or self.estimator.initialized):
-                self.fail(f"lockstep: the first state (t = {k * self.settings.control_period:.3f}"
-                          f" s) is not at a vision instant: no hoop sample to start from")
-                return
-            if vision and k not in self._samples:
+            if self.estimator.awaited(k) is not None:
                 break
-            pole = self._pole.pop(k)
-            self._compute(k, *pole, self._samples.pop(k) if vision else None)
+            if self.arm is not None and not self.arm.ready(k):
+                break
+            self._compute(k, *self._pole.pop(k))
             self._next_tick = k + 1
-        pending = self._pole or (self._samples and max(self._samples) >= (self._next_tick or 0))
+        pending = self._pole or self.estimator.ahead(self._next_tick or 0)
         if not pending:
             self._blocked_since_ns = None
         elif self._blocked_since_ns is None:
@@ -259,11 +365,17 @@ class ControlNode(GraphNode):
             return
         if self.steady_ns() - self._blocked_since_ns <= self.settings.input_timeout * 1e9:
             return
-        k = self._next_tick if self._next_tick is not None else min(self._pole or self._samples)
-        missing = POLE_JOINT_STATES if k not in self._pole else HOOP_CONTACT_STATE_TRUTH
+        k = self._next_tick if self._next_tick is not None else min(self._pole, default=0)
+        topic = {"camera": HOOP_POSE_ESTIMATE}.get(self.estimator.name,
+                                                   HOOP_CONTACT_STATE_TRUTH)
+        awaited = self.estimator.awaited(k)
+        missing = POLE_JOINT_STATES if k not in self._pole or awaited is None else topic
+        if k in self._pole and awaited is None and self.arm is not None:
+            missing = POLE_WRIST_WRENCH
         self.fail(
             f"lockstep: no {missing} for t = {k * self.settings.control_period:.3f} s within "
-            f"{self.settings.input_timeout:g} s (is hoop_sim alive?)"
+            f"{self.settings.input_timeout:g} s"
+            + (f" (waiting for {awaited})" if missing == topic else " (is hoop_sim alive?)")
         )
 
     # ---- realtime --------------------------------------------------------------------------
@@ -274,44 +386,78 @@ class ControlNode(GraphNode):
         k, q_p, qp_dot = self._latest
         if self._last_tick is not None and k <= self._last_tick:
             self._idle_timer_periods += 1
+            self._idle_streak += 1
+            silent = self._idle_streak * self.settings.control_period
+            if self._safe_hold is None and silent > self.settings.hold_after:
+                self._enter_safe_hold(f"no pole state for {silent:.3f} s", k, q_p)
             return
-        vision = k % self.settings.ticks_per_frame == 0
-        sample = self._samples.get(k) if vision else None
-        if sample is None and not self.estimator.initialized:
-            return  # waiting for the first hoop sample
+        self._idle_streak = 0
+        if self.arm is not None and not (self.arm.has_reading(k) and (
+                self._commands or self.estimator.awaited(k) is None)):
+            # The arm's first command waits for the tick's F/T reading and hoop input (a
+            # held u = 0 would throw the arm off its orbit); their arrival calls us again.
+            return
+        if self.estimator.estimate is None and self.estimator.awaited(k) is not None:
+            return  # the first hoop input due is not in yet: wait for it (as lockstep)
         if self._last_tick is not None:
             self._skipped_states += k - self._last_tick - 1
-        if vision and sample is None:
-            self._missing_samples += 1
-        self._samples = {j: v for j, v in self._samples.items() if j > k}
-        self._compute(k, q_p, qp_dot, sample)
+        self._compute(k, q_p, qp_dot)
 
     # ---- the control step ------------------------------------------------------------------
-    def _compute(self, k: int, q_p: np.ndarray, qp_dot: np.ndarray,
-                 sample: tuple[np.ndarray, np.ndarray] | None) -> None:
+    def _compute(self, k: int, q_p: np.ndarray, qp_dot: np.ndarray) -> None:
         """Estimate, control law and outputs of tick k (as run_closed_loop)."""
         T = self.settings.control_period
         started = time.perf_counter_ns()
-        if self._last_tick is not None:
-            self.estimator.predict((k - self._last_tick) * T, self._last_v_p)
-        if sample is not None:
-            self.estimator.correct(*sample)
-        q_est = np.concatenate([self.estimator.q_c, q_p])
-        nu_est = np.concatenate([self.estimator.nu_h, qp_dot])
+        command = None if self._last_out is None else (self._last_out.u, q_p, qp_dot)
+        estimate = self.estimator.step(k, self._last_v_p, command)
         t = k * T
-        try:
-            out = self.controller.step(t, q_est, nu_est)
-        except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
-            self._stop(f"controller: {error} at t = {t:.3f} s")
-            return
         t_ns = k * self.settings.period_ns
+        if (self._safe_hold is None and estimate is not None and estimate.stale
+                and estimate.age > self.settings.hold_after):
+            self._enter_safe_hold(f"hoop estimate stale for {estimate.age:.3f} s", k, q_p)
+        if estimate is None:
+            out = hold_output(self.model.m)
+            self._hold_ticks += 1
+        elif self._safe_hold is not None:
+            q_est = np.concatenate([estimate.q_c, q_p])
+            nu_est = np.concatenate([estimate.nu_h, qp_dot])
+            out = dataclasses.replace(hold_output(self.model.m),
+                                      u=self._safe_hold.u(q_est, nu_est))
+        else:
+            q_est = np.concatenate([estimate.q_c, q_p])
+            nu_est = np.concatenate([estimate.nu_h, qp_dot])
+            try:
+                out = self.controller.step(t, q_est, nu_est)
+            except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
+                self._stop(f"controller: {error} at t = {t:.3f} s")
+                return
+        tau = None
+        if self.arm is not None:
+            try:
+                tau = self.arm.torques(k, out.u).tau
+            except np.linalg.LinAlgError as error:
+                self._stop(f"controller: inertia shaping: {error} at t = {t:.3f} s")
+                return
+            for event in self.arm.controller.events():
+                self.get_logger().warning(event)
         self._pub_effort.publish(joint_state(t_ns, self._pole_names, effort=out.u))
-        rates = self.model.qdot(q_est, nu_est)
-        self._pub_estimate.publish(
-            joint_state(t_ns, CONTACT_COORDS, self.estimator.q_c, rates[:5]))
+        if tau is not None:
+            self._pub_arm.publish(joint_state(t_ns, self._joint_names, effort=tau))
+        if estimate is not None:
+            self._pub_estimate.publish(contact_estimate(t_ns, estimate, q_est, nu_est,
+                                                        self.model))
         self._last_tick, self._last_v_p, self._last_out = k, out.v_p, out
         self._commands += 1
         self._step_times_ns.append(time.perf_counter_ns() - started)
+
+    def _enter_safe_hold(self, why: str, k: int, q_p: np.ndarray) -> None:
+        """Inputs stale: from now on hold the pole still at q_p (hoop_core.control.
+        safe_hold; the hoop is released to its fate) and say so."""
+        t = k * self.settings.control_period
+        self._safe_hold = SafeHold(self.model, q_p.copy(), why, t)
+        self.get_logger().error(f"safe hold from t = {t:.3f} s: {why}; the pole is held "
+                                f"still, the hoop released")
+        self.publish_diagnostics()
 
     def _stop(self, reason: str) -> None:
         """The control law failed: stop commanding and report why at once."""
@@ -325,7 +471,7 @@ class ControlNode(GraphNode):
     def diagnostic_status(self) -> tuple[bytes, str, dict[str, object]]:
         s = self.settings
         values: dict[str, object] = {
-            "mode": s.mode, "estimator": "truth_samples", "controller": s.config.variant,
+            "mode": s.mode, "estimator": s.estimator, "controller": s.config.variant,
             "nullspace": s.config.nullspace, "commands": self._commands,
             "sim_time": math.nan if self._last_tick is None else self._last_tick * s.control_period,
         }
@@ -333,23 +479,46 @@ class ControlNode(GraphNode):
             values["step_time_ms_mean"] = float(np.mean(self._step_times_ns)) * 1e-6
             values["step_time_ms_max"] = max(self._step_times_ns) * 1e-6
             self._step_times_ns = []
-        if self.estimator.initialized:
-            q_c, nu_h = self.estimator.q_c, self.estimator.nu_h
-            values.update(estimate_age=self.estimator.age, gamma_dot=nu_h[0], psi=q_c[1],
+        estimate = self.estimator.estimate
+        if estimate is not None:
+            q_c, nu_h = estimate.q_c, estimate.nu_h
+            values.update(estimate_age=estimate.age, gamma_dot=nu_h[0], psi=q_c[1],
                           z_o=q_c[2], phi=q_c[4])
+        values.update(self.estimator.values(), hold_ticks=self._hold_ticks)
         if self._last_out is not None:
             values.update(xi_norm=float(np.linalg.norm(self._last_out.xi)),
                           eta_norm=float(np.linalg.norm(self._last_out.eta)))
         if s.mode == "realtime":
             values.update(idle_timer_periods=self._idle_timer_periods,
-                          skipped_states=self._skipped_states,
-                          missing_samples=self._missing_samples)
+                          skipped_states=self._skipped_states)
+        if self.arm is not None:
+            values.update(self.arm.controller.diagnostic_values(),
+                          arm_stale_wrenches=self.arm.stale_wrenches)
         if self.exit_code not in (None, 0):
             return ERROR, self.error_message, values
         if self.stop_reason is not None:
             values["stop_reason"] = self.stop_reason
             return ERROR, f"stopped: {self.stop_reason}", values
+        if self._safe_hold is not None:
+            values.update(safe_hold=self._safe_hold.reason, safe_hold_since=self._safe_hold.since)
+            return WARN, f"safe hold: {self._safe_hold.reason}", values
+        if self._commands and self.estimator.stale:
+            return WARN, "running, hoop estimate stale", values
+        if self.arm is not None and self.arm.controller.warning:
+            return WARN, f"running, arm: {self.arm.controller.last_event}", values
         return OK, "running" if self._commands else "waiting for states", values
+
+
+def contact_estimate(t_ns: int, estimate: HoopEstimate, q_est: np.ndarray,
+                     nu_est: np.ndarray, model: HoopPoleModel) -> JointState:
+    """/hoop/contact_state: q_c, its five rates (constraints (3)-(5)), effort = the
+    standard deviations of q_c (when the estimator has a covariance), header.frame_id
+    "stale" for a stale estimate."""
+    std = None if estimate.covariance is None else np.sqrt(np.diag(estimate.covariance)[:5])
+    msg = joint_state(t_ns, CONTACT_COORDS, estimate.q_c, model.qdot(q_est, nu_est)[:5], std)
+    if estimate.stale:
+        msg.header.frame_id = STALE_FRAME
+    return msg
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, PoseStamped, PoseWithCovarianceStamped
+from geometry_msgs.msg import Pose, PoseStamped, PoseWithCovarianceStamped, WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
@@ -28,10 +28,13 @@ WORLD_FRAME = "world"
 CLOCK = "/clock"
 POLE_JOINT_STATES = "/pole/joint_states"
 HOOP_POSE_TRUTH = "/hoop/pose_truth"
+POLE_POSE_TRUTH = "/pole/pose_truth"
 HOOP_CONTACT_STATE_TRUTH = "/hoop/contact_state_truth"
 HOOP_POSE_ESTIMATE = "/hoop/pose_estimate"
 HOOP_CONTACT_STATE = "/hoop/contact_state"
 POLE_EFFORT_CMD = "/pole/effort_cmd"
+ARM_EFFORT_CMD = "/arm/effort_cmd"
+POLE_WRIST_WRENCH = "/pole/wrist_wrench"
 HOOP_MARKERS = "/hoop/markers"
 DIAGNOSTICS = "/diagnostics"
 
@@ -47,9 +50,20 @@ GRAPH_QOS = QoSProfile(
 
 NS_PER_S = 1_000_000_000
 
+# /hoop/pose_estimate for an exposure without a pose (frame dropped, PnP failed):
+# covariance[0] = NO_ESTIMATE (a variance cannot be negative), covariance[1] = the reason's
+# code, every other field zero / identity; stamped with the exposure as a pose would be.
+NO_ESTIMATE = -1.0
+NO_ESTIMATE_CODES = {"dropped": 1.0, "pnp_failed": 2.0}
+
 
 class MessageError(ValueError):
-    """A message that does not fit the graph contract (names, sizes, non-finite values)."""
+    """A message that does not fit the graph contract; `reason` names the kind (names, size,
+    non_finite, off_grid, ...: the key its drops are counted under, hoop_control.input_guard)."""
+
+    def __init__(self, message: str, reason: str = "invalid") -> None:
+        super().__init__(message)
+        self.reason = reason
 
 
 # ---- times ------------------------------------------------------------------------------
@@ -106,17 +120,17 @@ def joint_arrays(
         order = None
     else:
         if sorted(got) != sorted(names):
-            raise MessageError(f"{topic}: joint names {got}, expected {list(names)}")
+            raise MessageError(f"{topic}: joint names {got}, expected {list(names)}", "names")
         order = [got.index(n) for n in names]
     arrays = []
     for field in fields:
         values = np.array(getattr(msg, field), dtype=float)
         if values.shape != (len(names),):
             raise MessageError(
-                f"{topic}: {field} has {values.size} values for {len(names)} joints"
+                f"{topic}: {field} has {values.size} values for {len(names)} joints", "size"
             )
         if not np.isfinite(values).all():
-            raise MessageError(f"{topic}: non-finite {field} {values.tolist()}")
+            raise MessageError(f"{topic}: non-finite {field} {values.tolist()}", "non_finite")
         arrays.append(values if order is None else values[order])
     return arrays
 
@@ -162,13 +176,21 @@ def fill_pose(pose: Pose, R: np.ndarray, p: np.ndarray) -> Pose:
     return pose
 
 
+UNIT_QUATERNION_TOLERANCE = 1e-3  # | |quat| - 1 | accepted (publishers send unit ones)
+
+
 def pose_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
-    """(R, p) of a geometry_msgs/Pose; raises MessageError on non-finite or zero values."""
+    """(R, p) of a geometry_msgs/Pose; raises MessageError on non-finite values
+    (`non_finite`) or a quaternion that is not a unit one (`not_unit`)."""
     p = np.array([pose.position.x, pose.position.y, pose.position.z])
     o = pose.orientation
     quat = np.array([o.x, o.y, o.z, o.w])
-    if not (np.isfinite(p).all() and np.isfinite(quat).all() and np.linalg.norm(quat) > 0.5):
-        raise MessageError(f"invalid pose: position {p.tolist()}, quaternion {quat.tolist()}")
+    if not (np.isfinite(p).all() and np.isfinite(quat).all()):
+        raise MessageError(f"invalid pose: position {p.tolist()}, quaternion {quat.tolist()}",
+                           "non_finite")
+    if not abs(math.sqrt(sum(v * v for v in quat.tolist())) - 1.0) <= UNIT_QUATERNION_TOLERANCE:
+        raise MessageError(f"invalid pose: quaternion {quat.tolist()} is not a unit one",
+                           "not_unit")
     return matrix_from_quaternion(quat), p
 
 
@@ -192,3 +214,59 @@ def pose_with_covariance(
     fill_pose(msg.pose.pose, R, p)
     msg.pose.covariance = np.asarray(covariance, dtype=float).reshape(36).tolist()
     return msg
+
+
+def no_estimate(time_ns: int, reason: str) -> PoseWithCovarianceStamped:
+    """The /hoop/pose_estimate message "no estimate for the exposure at time_ns [ns]",
+    reason one of NO_ESTIMATE_CODES."""
+    msg = pose_with_covariance(time_ns, np.eye(3), np.zeros(3), np.zeros(36))
+    msg.pose.covariance[0] = NO_ESTIMATE
+    msg.pose.covariance[1] = NO_ESTIMATE_CODES[reason]
+    return msg
+
+
+def pose_estimate_arrays(
+    msg: PoseWithCovarianceStamped, topic: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(R, p, covariance (6, 6)) of a pose estimate, or None for a no-estimate message;
+    raises MessageError (naming the topic) on an invalid pose or covariance."""
+    covariance = np.array(msg.pose.covariance, dtype=float)
+    if covariance.size == 36 and covariance[0] == NO_ESTIMATE:
+        return None
+    if covariance.size != 36 or not np.isfinite(covariance).all():
+        raise MessageError(f"{topic}: covariance must be 36 finite values")
+    covariance = covariance.reshape(6, 6)
+    if (np.diag(covariance) <= 0.0).any():
+        raise MessageError(f"{topic}: covariance has non-positive variances "
+                           f"{np.diag(covariance).tolist()}")
+    try:
+        R, p = pose_arrays(msg.pose.pose)
+    except MessageError as exc:
+        raise MessageError(f"{topic}: {exc}") from None
+    return R, p, covariance
+
+
+# ---- wrenches ---------------------------------------------------------------------------------
+def wrench_stamped(time_ns: int, wrench: np.ndarray) -> WrenchStamped:
+    """WrenchStamped of a wrench [force [N]; moment [N m]] (6) stamped time_ns [ns], frame
+    `world`: the world's axes; the reference point is the publisher's to document (the
+    wrist F/T reading /pole/wrist_wrench: the moment about the pole's centre of mass)."""
+    msg = WrenchStamped()
+    msg.header.stamp = stamp(time_ns)
+    msg.header.frame_id = WORLD_FRAME
+    f, m = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
+    return msg
+
+
+def wrench_array(msg: WrenchStamped, topic: str) -> np.ndarray:
+    """[force; moment] (6) of a WrenchStamped in `world`; raises MessageError on another
+    frame or non-finite values."""
+    if msg.header.frame_id != WORLD_FRAME:
+        raise MessageError(f"{topic}: frame {msg.header.frame_id!r}, expected {WORLD_FRAME!r}",
+                           "frame")
+    f, m = msg.wrench.force, msg.wrench.torque
+    wrench = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+    if not np.isfinite(wrench).all():
+        raise MessageError(f"{topic}: non-finite wrench {wrench.tolist()}", "non_finite")
+    return wrench

@@ -33,7 +33,7 @@ import rclpy
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.exceptions import (
@@ -47,8 +47,12 @@ from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
-from hoop_control.msg_conv import DIAGNOSTICS, GRAPH_QOS
-from hoop_core.params import POLE_DOFS
+from hoop_control.input_guard import InputGuard
+from hoop_control.msg_conv import DIAGNOSTICS, GRAPH_QOS, MessageError
+from hoop_core.arm.arm_mode import ArmSetup
+from hoop_core.arm.feasibility import ARM_SCENARIOS
+from hoop_core.arm.talos import GRASP_NAMES
+from hoop_core.params import POLE_DOFS, Params
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETERS = 0, 1, 2
 GRAPH_CONFIG = ("hoop_control", "graph.yaml")
@@ -57,6 +61,10 @@ _GATE_POLL_S = 0.02
 _SPIN_TIMEOUT_S = 0.1
 _ACK_TIMEOUT_S = 20.0  # a reliable subscriber starved by CPU load may need long
 _FAILED_ACK_TIMEOUT_S = 2.0  # after a failure: a dead peer never acknowledges
+# Interrupted (SIGINT / SIGTERM: Ctrl-C, or the launcher stopping the graph after a node
+# died): a dead peer's readers stay matched until its DDS lease ends (about 20 s), so do
+# not wait for them long; the recorder, alive, acknowledges within this.
+_INTERRUPTED_ACK_TIMEOUT_S = 3.0
 
 # Diagnostic levels (bytes, as the message field).
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -203,20 +211,69 @@ CONTROL_PERIOD_SPEC = ParamSpec("control_period", Parameter.Type.DOUBLE,
 VISION_PERIOD_SPEC = ParamSpec("vision_period", Parameter.Type.DOUBLE,
                                "hoop measurement period T_v (a whole number of control periods)",
                                "s", 1e-4, 10.0)
+VISION_LATENCY_SPEC = ParamSpec("vision_latency", Parameter.Type.DOUBLE,
+                                "hoop pose estimate latency: from the exposure to its "
+                                "publication (the camera estimator waits for it)", "s",
+                                0.0, 1.0)
 REAL_TIME_FACTOR_SPEC = ParamSpec("real_time_factor", Parameter.Type.DOUBLE,
                                   "realtime mode: sim time per wall time", "", 0.01, 100.0)
+PLANTS = ("ideal", "talos_arm")
+PLANT_SPEC = ParamSpec("plant", Parameter.Type.STRING,
+                       "plant: the ideal pole (u on the pole coordinates), or TALOS's left arm "
+                       "holding the pole (joint torques on /arm/effort_cmd, SPEC section 5)",
+                       choices=PLANTS)
+ARM_SCENARIO_SPEC = ParamSpec("arm_scenario", Parameter.Type.STRING,
+                              "plant talos_arm: the arm scenario (hoop, spin, targets, control "
+                              "period; hoop_core.arm.feasibility, docs/arm.md)",
+                              choices=tuple(ARM_SCENARIOS))
+GRASP_SPEC = ParamSpec("grasp", Parameter.Type.STRING,
+                       "plant talos_arm: where the hand holds the pole", choices=GRASP_NAMES)
+POLE_MASS_SPEC = ParamSpec("pole_mass", Parameter.Type.DOUBLE,
+                           "plant talos_arm: the real pole's mass (Table I's m_p is the "
+                           "apparent one)", "kg", 0.01, 10.0)
+ARM_SPECS = (PLANT_SPEC, ARM_SCENARIO_SPEC, GRASP_SPEC, POLE_MASS_SPEC)
+
+
+def hoop_params(values: dict[str, Any]) -> Params:
+    """The hoop-pole parameters of the run (checked `plant` and `arm_scenario` values):
+    Table I, or with plant talos_arm the arm scenario's (its hoop; Table I's apparent
+    pole, whose size the real pole shares)."""
+    if values["plant"] != "talos_arm":
+        return Params.paper()
+    return ArmSetup.named(values["arm_scenario"]).scenario.params
+
+
+def arm_setup(values: dict[str, Any]) -> ArmSetup | None:
+    """The arm setup of checked parameter values (ARM_SPECS, and control_period and
+    pole_dofs, which must be the scenario's and xy_rxry), None for the ideal plant; raises
+    ParameterError."""
+    if values["plant"] != "talos_arm":
+        return None
+    setup = ArmSetup.named(values["arm_scenario"], values["grasp"], values["pole_mass"])
+    period = setup.scenario.control_period
+    if abs(values["control_period"] - period) > 1e-12:
+        raise CONTROL_PERIOD_SPEC.error(
+            f"{values['control_period']} s, but arm scenario {setup.scenario.name} runs at "
+            f"{period} s (hoop-launch --plant talos_arm sets it)")
+    if values["pole_dofs"] != "xy_rxry":
+        raise POLE_DOFS_SPEC.error(f"{values['pole_dofs']}: the arm shapes the xy_rxry pole")
+    return setup
 
 # Parameters every node declares.
 WAIT_SPEC = ParamSpec("wait_for_subscribers", Parameter.Type.STRING,
                       "start-up handshake: 'topic:count' entries (space separated) for this "
                       "node's publishers, each to be matched by at least count subscriptions "
                       "before the node starts its work")
+ARM_WAIT_SPEC = ParamSpec("arm_wait_for_subscribers", Parameter.Type.STRING,
+                          "plant talos_arm: entries of the start-up handshake replacing or "
+                          "adding to wait_for_subscribers (same format)")
 COMMON_SPECS = (
     ParamSpec("diagnostics_period", Parameter.Type.DOUBLE,
               "wall-clock period of the /diagnostics messages", "s", 0.05, 60.0),
     ParamSpec("startup_timeout", Parameter.Type.DOUBLE,
               "wall time to wait for the expected subscribers at start", "s", 0.1, 3600.0),
     WAIT_SPEC,
+    ARM_WAIT_SPEC,
     ParamSpec("executor", Parameter.Type.STRING, "rclpy executor of the node process",
               choices=EXECUTORS),
 )
@@ -302,17 +359,28 @@ class GraphNode(Node):
 
     Subclasses implement diagnostic_status() and may override on_stop_signal().
     exit_code is None while the node runs; setting it ends the process main loop.
+    Parameters are read-only once declared: a change at run time is refused (the node's
+    settings are derived from them at start). Bad input messages are dropped and counted
+    (`drop`, hoop_control.input_guard); a jump back of the node's clock (/clock going
+    back, as when a bag loops) is logged and counted; both are in every diagnostics.
     """
 
     def __init__(self, name: str, specs: Sequence[ParamSpec]) -> None:
         super().__init__(name)
         self.params = declare_parameters(self, [*COMMON_SPECS, *specs])
         self._wanted_subscribers = parse_subscriber_counts(self.params["wait_for_subscribers"])
+        self._arm_subscribers = parse_subscriber_counts(self.params["arm_wait_for_subscribers"])
         self.exit_code: int | None = None
         self.error_message = ""
         self.steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self._graph_publishers: dict[str, Publisher] = {}
         self._diagnostics = self.graph_publisher(DiagnosticArray, DIAGNOSTICS)
+        self.inputs = InputGuard(self.get_logger().warning)
+        self.clock_jumps_back = 0
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                          on_clock_change=False),
+            post_callback=self._on_clock_jump)
         self.create_timer(
             self.params["diagnostics_period"], self.publish_diagnostics, clock=self.steady_clock
         )
@@ -332,7 +400,27 @@ class GraphNode(Node):
         """Wall (steady) time [ns]."""
         return self.steady_clock.now().nanoseconds
 
+    def clock_ns(self) -> int:
+        """The node's clock (sim time under use_sim_time) [ns]."""
+        return self.get_clock().now().nanoseconds
+
+    # -- bad input
+    def drop(self, topic: str, error: MessageError) -> None:
+        """Drop a message of topic that failed its checks: counted, logged, never used."""
+        self.inputs.drop(topic, error)
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        self.clock_jumps_back += 1
+        self.get_logger().warning(
+            f"clock jumped back by {-jump.delta.nanoseconds * 1e-9:.6f} s (a bag looping? a "
+            f"restarted plant?): older stamps are dropped as out of order")
+
     # -- start-up handshake
+    def use_arm_handshake(self) -> None:
+        """Plant talos_arm: arm_wait_for_subscribers' entries replace or add to those of
+        wait_for_subscribers (call before start_when_subscribed)."""
+        self._wanted_subscribers.update(self._arm_subscribers)
+
     def start_when_subscribed(self, on_ready: Callable[[], None]) -> None:
         """Call on_ready once every publisher named in wait_for_subscribers has its count of
         matched subscriptions; fail after startup_timeout."""
@@ -373,6 +461,10 @@ class GraphNode(Node):
     def publish_diagnostics(self) -> None:
         """Publish one DiagnosticArray (stamped with the node clock, i.e. sim time)."""
         level, message, values = self.diagnostic_status()
+        values = {**values, **self.inputs.diagnostic_values(),
+                  "clock_jumps_back": self.clock_jumps_back}
+        if self.inputs.drops_since_last_report() and level == OK:
+            level, message = WARN, f"{message}; dropping bad input ({self.inputs.last_dropped})"
         status = DiagnosticStatus(
             level=level, name=self.get_name(), message=message, hardware_id="hoop_sim"
         )
@@ -444,7 +536,15 @@ def run_node(make_node: Callable[[], GraphNode], package: str,
                 break
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
         node.publish_diagnostics()
-        node.wait_for_acks(_ACK_TIMEOUT_S if node.exit_code == EXIT_OK else _FAILED_ACK_TIMEOUT_S)
+        # Unsubscribe first: our readers unmatch at once, so the peers' own acknowledgement
+        # waits do not hang on a node that reads no more (until its DDS lease ends).
+        for subscription in list(node.subscriptions):
+            node.destroy_subscription(subscription)
+        if stop:
+            node.wait_for_acks(_INTERRUPTED_ACK_TIMEOUT_S)
+        else:
+            node.wait_for_acks(_ACK_TIMEOUT_S if node.exit_code == EXIT_OK
+                               else _FAILED_ACK_TIMEOUT_S)
         return node.exit_code
     finally:
         if node is not None:

@@ -7,15 +7,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState
 
+from hoop_control.hoop_estimators import CameraEstimator
 from hoop_control.msg_conv import (
     DIAGNOSTICS,
     HOOP_CONTACT_STATE,
     HOOP_CONTACT_STATE_TRUTH,
+    HOOP_POSE_ESTIMATE,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
     joint_state,
+    no_estimate,
+    pose_estimate_arrays,
+    pose_with_covariance,
     stamp_ns,
 )
 from hoop_control.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
@@ -41,6 +47,7 @@ def test_commands_match_the_core_and_a_missing_sample_ends_the_node(tmp_path):
     params = write_params(tmp_path / "params.yaml", {
         "wait_for_subscribers": "/pole/effort_cmd:1 /hoop/contact_state:1",
         "input_timeout": INPUT_TIMEOUT, "diagnostics_period": 0.2,
+        "estimator": "truth_samples",
     })
     proc = start_node("hoop_control.control_node", params, domain)
     try:
@@ -94,9 +101,75 @@ def test_commands_match_the_core_and_a_missing_sample_ends_the_node(tmp_path):
         peer.close()
 
 
-def test_camera_estimator_is_not_implemented_yet(tmp_path):
-    params = write_params(tmp_path / "params.yaml", {"estimator": "camera"})
-    code, output = stop_node(start_node("hoop_control.control_node", params, fresh_domain_id()),
-                             timeout=60.0, interrupt=False)
-    assert code == 2
-    assert "parameter 'estimator': camera is not implemented yet" in output
+def test_camera_mode_holds_waits_for_due_frames_and_counts_them(tmp_path):
+    """estimator camera, 10 ms latency: ticks 0-1 hold u = 0 (no frame due yet); tick 2
+    waits for the frame exposed at 0, which has no rates: u = 0 is held until the frame
+    exposed at 4 is in (tick 6), then the node commands as the ROS-free estimator and
+    the controller do; a duplicate and a "no estimate" frame are counted."""
+    domain = fresh_domain_id()
+    peer = GraphPeer(
+        domain,
+        subscribe={POLE_EFFORT_CMD: JointState, HOOP_CONTACT_STATE: JointState,
+                   DIAGNOSTICS: DiagnosticArray},
+        publish={POLE_JOINT_STATES: JointState, HOOP_POSE_ESTIMATE: PoseWithCovarianceStamped},
+    )
+    params = write_params(tmp_path / "params.yaml", {
+        "wait_for_subscribers": "/pole/effort_cmd:1 /hoop/contact_state:1",
+        "diagnostics_period": 0.2, "estimator": "camera", "vision_latency": 0.01,
+    })
+    proc = start_node("hoop_control.control_node", params, domain)
+    try:
+        model = HoopPoleModel(Params.paper(), "xy_rxry")
+        p = model.params
+        controller = HoopController(model, ControllerConfig.preset(
+            "default", paper_gamma_dot_d(p.r_p, p.l_h), 0.3))
+        estimator = CameraEstimator(model, T, 4, 0.01)
+        assert peer.wait_matched(60.0), "hoop_control did not subscribe to its inputs"
+        q, _ = initial_state(model)
+        frame = pose_with_covariance(0, *model.hoop_pose_world(q),
+                                     np.diag([1e-8] * 3 + [1e-6] * 3))
+        q_p, qp_dot = np.zeros(4), np.zeros(4)
+        last, applied = None, np.zeros(4)
+        for k in range(9):
+            peer.publish(POLE_JOINT_STATES, joint_state(k * T_NS, model.pole_names, q_p, qp_dot))
+            estimator.pole(k, q_p)
+            if k == 2:  # the frame of exposure 0 is due: no command without it
+                assert not peer.wait_for(lambda: len(peer.received(POLE_EFFORT_CMD)) == 3, 1.0)
+                peer.publish(HOOP_POSE_ESTIMATE, frame)
+                peer.publish(HOOP_POSE_ESTIMATE, frame)  # twice
+                estimator.frame(0, pose_estimate_arrays(frame, HOOP_POSE_ESTIMATE))
+            if k == 6:
+                later = pose_with_covariance(4 * T_NS, *model.hoop_pose_world(q),
+                                             np.diag([1e-8] * 3 + [1e-6] * 3))
+                peer.publish(HOOP_POSE_ESTIMATE, later)
+                estimator.frame(4, pose_estimate_arrays(later, HOOP_POSE_ESTIMATE))
+            if k == 8:
+                peer.publish(HOOP_POSE_ESTIMATE, no_estimate(8 * T_NS, "dropped"))
+                estimator.frame(8, None)
+            assert peer.wait_for(lambda k=k: len(peer.received(POLE_EFFORT_CMD)) == k + 1, 10.0)
+            cmd = peer.received(POLE_EFFORT_CMD)[-1]
+            # the previous tick's input, u = 0 while holding (the estimator predicts with it)
+            estimate = estimator.step(k, np.zeros(2) if last is None else last.v_p,
+                                      None if k == 0 else (applied, q_p, qp_dot))
+            applied = np.array(cmd.effort)
+            if estimate is None:
+                assert k < 6 and np.array_equal(cmd.effort, np.zeros(4))
+                continue
+            last = controller.step(k * T, np.concatenate([estimate.q_c, q_p]),
+                                   np.concatenate([estimate.nu_h, qp_dot]))
+            assert np.array_equal(cmd.effort, last.u), k
+        assert last is not None  # commanded from tick 6 on
+        assert peer.wait_for(lambda: len(peer.received(HOOP_CONTACT_STATE)) == 3, 5.0)
+
+        def counted() -> dict[str, str]:
+            statuses = [st for d in peer.received(DIAGNOSTICS) for st in d.status
+                        if st.name == "hoop_control"]
+            return {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+
+        assert peer.wait_for(lambda: counted().get("frames_no_estimate") == "1", 5.0)
+        values = counted()
+        assert values["frames_duplicates"] == "1" and values["frames_fused"] == "2"
+        assert values["hold_ticks"] == "6" and values["estimator"] == "camera"
+    finally:
+        stop_node(proc)
+        peer.close()

@@ -1,9 +1,12 @@
 """Offline closed loop (no ROS): plant integrated finely, controller sampled with
 zero-order hold, hoop measured at the vision rate and propagated in between.
 
-Timing per control tick k (t_k = k T): a hoop measurement of the true state when t_k is
-a vision instant; the controller computes u_k from (hoop estimate, measured pole state);
-the plant integrates [t_k, t_k+1] with u_k held; the estimator predicts with v_p.
+Timing per control tick k (t_k = k T): the hoop estimator takes its measurement of the
+true state (`hoop_core.estimation.loop_estimators`: by default the true hoop state when
+t_k is a vision instant; or the camera chain); the controller computes u_k from (hoop
+estimate, measured pole state), u_k = 0 while the estimator has no estimate yet (the
+camera's first frame is late); the plant integrates [t_k, t_k+1] with u_k held; the
+estimator predicts with v_p.
 The plant is the model (RK4) or any `hoop_core.plant.Plant` (MuJoCo's contact world).
 """
 
@@ -18,20 +21,24 @@ import numpy as np
 
 from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import HoopController
-from hoop_core.estimation.hoop_propagator import HoopStatePropagator
+from hoop_core.estimation.loop_estimators import (
+    LoopEstimator,
+    TruthSampleEstimator,
+    hold_output,
+)
 from hoop_core.integrate import COMPLETED, Trajectory
 from hoop_core.model import HoopPoleModel
-from hoop_core.plant import ModelPlant, Plant
+from hoop_core.plant import PLANT_DT, ModelPlant, Plant
 
 
 @dataclass(frozen=True)
 class LoopTiming:
     """control_period T [s] (200 Hz), vision_period T_v [s] (50 Hz), plant_dt [s] (RK4
-    of the model plant)."""
+    of the model plant, `plant.PLANT_DT`: three steps per control period)."""
 
     control_period: float = 0.005
     vision_period: float = 0.02
-    plant_dt: float = 1e-3
+    plant_dt: float = PLANT_DT
 
     def __post_init__(self) -> None:
         for name in ("control_period", "vision_period", "plant_dt"):
@@ -66,13 +73,14 @@ def run_closed_loop(
     timing: LoopTiming | None = None,
     progress: Callable[[float], None] | None = None,
     record_contact: bool = True,
+    estimator: LoopEstimator | None = None,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
     domain or the controller its own. plant: a model (integrated by RK4 at
     timing.plant_dt, `ModelPlant`) or a `Plant`. extra holds the RECORDED series per tick,
     the plant's diagnostics per tick (by their names) and `wall_time` [s]. contact_*
     (normal force [N], friction ratio) are the model's, from its accelerations, when
-    record_contact is set."""
+    record_contact is set. estimator: the hoop estimator (default TruthSampleEstimator)."""
     timing = timing or LoopTiming()
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
@@ -83,32 +91,38 @@ def run_closed_loop(
     q, nu = step.q, step.nu
     T = timing.control_period
     n_ticks = round(duration / T)
-    estimator = HoopStatePropagator(model.params)
+    if estimator is None:
+        estimator = TruthSampleEstimator(model, T, timing.ticks_per_frame)
     series = (*RECORDED, *step.diagnostics)
     rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *series)}
     reason = COMPLETED
     started = time.perf_counter()
     for k in range(n_ticks + 1):
         t = k * T
-        if k % timing.ticks_per_frame == 0:
-            estimator.correct(q[:5], nu[:2])
-        q_est = np.concatenate([estimator.q_c, q[5:]])
-        nu_est = np.concatenate([estimator.nu_h, nu[2:]])
-        try:
-            out = controller.step(t, q_est, nu_est)
-        except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
-            reason = f"controller: {error} at t = {t:.3f} s"
-            break
-        if record_contact:
-            wrench = model.contact_wrench(q, nu, model.forward_dynamics(q, nu, out.u))
+        hoop = estimator.estimate(k, q, nu)
+        if hoop is None:
+            q_est, nu_est = np.full(model.nq, np.nan), np.full(model.nv, np.nan)
+            out = hold_output(model.m)
+        else:
+            q_est = np.concatenate([hoop[0], q[5:]])
+            nu_est = np.concatenate([hoop[1], nu[2:]])
+            try:
+                out = controller.step(t, q_est, nu_est)
+            except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
+                reason = f"controller: {error} at t = {t:.3f} s"
+                break
+        if record_contact:  # the model plant reuses nu_dot as its first RK4 stage
+            nu_dot = (plant.acceleration(out.u) if isinstance(plant, ModelPlant)
+                      else model.forward_dynamics(q, nu, out.u))
+            wrench = model.contact_wrench(q, nu, nu_dot)
             normal, friction = wrench.normal, wrench.friction_ratio
         else:
             normal = friction = math.nan
         for name, value in (("t", t), ("q", q), ("nu", nu), ("u", out.u), ("v_p", out.v_p),
                             ("u_p", out.u_p), ("u_q", out.u_q), ("xi", out.xi),
                             ("eta", out.eta),
-                            ("hoop_estimate_error", np.concatenate([q_est - q, nu_est - nu])[
-                                [0, 1, 2, 3, 4, model.nq, model.nq + 1]]),
+                            ("hoop_estimate_error",
+                             np.concatenate([q_est[:5] - q[:5], nu_est[:2] - nu[:2]])),
                             ("contact_normal", normal), ("contact_friction_ratio", friction),
                             *step.diagnostics.items()):
             rows[name].append(value)
@@ -119,7 +133,7 @@ def run_closed_loop(
             reason = f"plant: {step.violation} at t = {t + T:.3f} s"
             break
         q, nu = step.q, step.nu
-        estimator.predict(T, out.v_p)
+        estimator.predict(k, out.v_p, out.u)
         if progress is not None and (k + 1) % 200 == 0:
             progress((k + 1) * T)
     wall = time.perf_counter() - started

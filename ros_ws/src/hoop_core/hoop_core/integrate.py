@@ -6,6 +6,7 @@ The state is (q, nu) in SPEC §1 order; the input u is held constant over a step
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -16,27 +17,58 @@ from hoop_core.model import HoopPoleModel, check_vector
 COMPLETED = "completed"
 
 
-def _rk4(model: HoopPoleModel, y: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    """One classical Runge-Kutta step of the stacked state y = [q; nu]."""
-    f = model.rhs
-    h = 0.5 * dt
-    k1 = f(y, u)
-    k2 = f(y + h * k1, u)
-    k3 = f(y + h * k2, u)
-    k4 = f(y + dt * k3, u)
-    k2 += k3
-    k2 *= 2.0
-    k2 += k1
-    k2 += k4
-    k2 *= dt / 6.0
-    return y + k2
+# Stage states and update of a classical RK4 step as weights on [y, k1, k2, k3, k4]:
+# y + h/2 k1, y + h/2 k2, y + h k3; then y + h/6 (k1 + 2 k2 + 2 k3 + k4).
+_RK4_STATE = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]] * 4)
+_RK4_SLOPES = np.array([
+    [0.0, 0.5, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.5, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0, 0.0],
+    [0.0, 1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
+])
+
+
+class _Rk4Stepper:
+    """Classical Runge-Kutta steps of length h [s] of the stacked state y = [q; nu] (n
+    entries) under a held u, on preallocated buffers: row 0 of `_stages` holds y, rows
+    1-4 the slopes k1..k4, so that each stage's state and the step's update are one
+    product each. model: a `HoopPoleModel` (its rhs writes the slopes in place) or any
+    object with rhs(y, u) -> dy/dt (e.g. arm.plant's model with joint friction)."""
+
+    def __init__(self, model: HoopPoleModel, h: float, n: int) -> None:
+        if isinstance(model, HoopPoleModel):
+            self._f = model.rhs
+        else:
+            rhs = model.rhs
+
+            def in_place(y: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+                out[:] = rhs(y, u)
+
+            self._f = in_place
+        self._stages = np.zeros((5, n))
+        self._weights = _RK4_STATE + h * _RK4_SLOPES
+
+    def step(self, y: np.ndarray, u: np.ndarray, slope: np.ndarray | None = None
+             ) -> np.ndarray:
+        """y after one step (a new array); slope: dy/dt at (y, u) if already known."""
+        f, stages, w = self._f, self._stages, self._weights
+        stages[0] = y
+        if slope is None:
+            f(y, u, stages[1])
+        else:
+            stages[1] = slope
+        f(w[0].dot(stages), u, stages[2])
+        f(w[1].dot(stages), u, stages[3])
+        f(w[2].dot(stages), u, stages[4])
+        return w[3].dot(stages)
 
 
 def rk4_step(
     model: HoopPoleModel, q: np.ndarray, nu: np.ndarray, u: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """One classical Runge-Kutta step of length dt [s] with u held constant."""
-    y = _rk4(model, np.concatenate([q, nu]), u, dt)
+    y = np.concatenate([q, nu])
+    y = _Rk4Stepper(model, dt, y.size).step(y, u)
     return y[: model.nq], y[model.nq :]
 
 
@@ -47,19 +79,25 @@ def rk4_advance(
     u: np.ndarray,
     duration: float,
     dt: float,
+    slope: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, str | None]:
     """Advance by `duration` [s] in RK4 steps of at most dt, u held (one control period).
 
+    slope: d/dt [q; nu] at the start under u, if the caller has it (`HoopPoleModel.rhs`),
+    reused as the first step's first stage.
     Returns (q, nu, violation): violation is the reason the state left the model's
     validity domain (SPEC §2), in which case (q, nu) is the last state inside it.
     """
     steps = max(1, round(duration / dt))
-    h = duration / steps
     nq = model.nq
     y = np.concatenate([q, nu])
+    stepper = _Rk4Stepper(model, duration / steps, y.size)
     for _ in range(steps):
-        y_next = _rk4(model, y, u, h)
-        if np.isfinite(y_next).all():
+        y_next = stepper.step(y, u, slope)
+        slope = None
+        # A finite sum means a finite state (cheap, and silent on overflow); an inf or NaN
+        # one may also be an overflow of finite entries, which the exact test tells apart.
+        if math.isfinite(sum(y_next.tolist())) or np.isfinite(y_next).all():
             violation = model.geometric_violation(y_next)
         else:
             violation = "non-finite state"
@@ -106,8 +144,12 @@ def simulate_passive(
     steps = round(duration / dt)
     ts, qs, nus = [0.0], [q], [nu]
     reason = COMPLETED
+    nq = model.nq
+    y = np.concatenate([q, nu])
+    stepper = _Rk4Stepper(model, dt, y.size)
     for k in range(steps):
-        q_next, nu_next = rk4_step(model, q, nu, u, dt)
+        y = stepper.step(y, u)
+        q_next, nu_next = y[:nq], y[nq:]
         violation = model.domain_violation(q_next)
         if violation is not None:
             reason = f"{violation} at t = {(k + 1) * dt:.3f} s"

@@ -37,6 +37,8 @@ _POLE_JOINTS = {
     "alpha3": pin.JointModelRZ,
 }
 
+_dposv = lapack.dposv  # Cholesky solve of a symmetric positive definite system
+
 # Index of each contact coordinate in the Pinocchio tree, after the m pole joints.
 _PIN_THETA, _PIN_Z_O, _PIN_PHI, _PIN_PSI, _PIN_GAMMA = range(5)
 
@@ -72,7 +74,9 @@ def check_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
         raise ValueError(f"{name} must have shape ({size},), got {array.shape}")
     if array.dtype != np.float64:
         array = array.astype(float)
-    if not np.isfinite(array).all():
+    # A finite sum means every entry is finite (cheap, and silent on overflow); an inf or
+    # NaN sum may also be an overflow of finite entries, which the exact test tells apart.
+    if not (math.isfinite(sum(array.tolist())) or np.isfinite(array).all()):
         raise ValueError(f"{name} contains non-finite values: {array}")
     return array
 
@@ -203,6 +207,9 @@ class HoopPoleModel:
         self._S[np.arange(m), 2 + np.arange(m)] = 1.0
         self._S[m + _PIN_PSI, 1] = 1.0
         self._S[m + _PIN_GAMMA, 0] = 1.0
+        self._S_T = self._S.T  # a view: S^T follows S's per-state entries
+        self._drift = np.zeros(5 + m)  # S_dot nu, Pinocchio rows; filled per state
+        self._forces = np.zeros(2 + m)  # [0; u], the generalized forces on nu; per input
         self._theta_rate = params.l_h / params.r_p
 
     # ---- input checks -------------------------------------------------------------
@@ -212,40 +219,63 @@ class HoopPoleModel:
 
     # ---- constraint map (3)-(5) --------------------------------------------------
     def _constraint(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """S(q) (Pinocchio rows, nu columns) with qdot = S nu, and the drift S_dot nu."""
+        """S(q) (Pinocchio rows, nu columns) with qdot = S nu, and the drift S_dot nu.
+
+        Both are the model's buffers, overwritten by the next call: use them at once."""
         m, l_h = self.m, self.params.l_h
-        psi, phi, gamma_dot = q[1], q[4], nu[0]
+        psi, phi, gamma_dot = q.item(1), q.item(4), nu.item(0)
         theta_rate, z_o_rate, phi_rate = rolling_rates(psi, phi, l_h, self.params.r_p)
         S = self._S
         S[m + _PIN_THETA, 0] = theta_rate
         S[m + _PIN_Z_O, 0] = z_o_rate
         S[m + _PIN_PHI, 0] = phi_rate
         phi_dot = phi_rate * gamma_dot
-        drift = np.zeros(5 + m)
+        drift = self._drift
         drift[m + _PIN_THETA] = -self._theta_rate * math.sin(phi) * phi_dot * gamma_dot
         drift[m + _PIN_Z_O] = -l_h * math.cos(phi) * phi_dot * gamma_dot
-        drift[m + _PIN_PHI] = -math.cos(psi) * nu[1] * gamma_dot
+        drift[m + _PIN_PHI] = -math.cos(psi) * nu.item(1) * gamma_dot
         return S, drift
 
     def qdot(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
         """All coordinate rates [gamma, psi, z_o, theta, phi, q_p]_dot from nu, (3)-(5)."""
         q, nu = self.check_state(q, nu)
         S, _ = self._constraint(q, nu)
-        return (S @ nu)[self._q_from_pin]
+        return S.dot(nu)[self._q_from_pin]
 
     # ---- dynamics (1)-(2) -----------------------------------------------------------
     def _reduced(
         self, q: np.ndarray, S: np.ndarray, v_pin: np.ndarray, drift: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(S^T M S, S^T (M S_dot nu + nle)) in nu order, with v_pin = S nu."""
+        """(S^T M S, S^T (M S_dot nu + nle)) in nu order, with v_pin = S nu (S the buffer
+        of `_constraint`, whose transpose view is `_S_T`)."""
         q_pin = q[self._pin_from_q]
         tau = pin.rnea(self.pin_model, self.pin_data, q_pin, v_pin, drift)
         M = pin.crba(self.pin_model, self.pin_data, q_pin)
-        return S.T @ M @ S, S.T @ tau
+        S_T = self._S_T
+        return S_T.dot(M).dot(S), S_T.dot(tau)
 
     def _reduced_at(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         S, drift = self._constraint(q, nu)
-        return self._reduced(q, S, S @ nu, drift)
+        return self._reduced(q, S, S.dot(nu), drift)
+
+    def _motion(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """(v_pin = S nu, nu_dot) at (q, nu) under u: the one evaluation of the dynamics
+        behind `rhs` and `forward_dynamics` (inputs not validated); nu_dot solves
+        M_red nu_dot = [0; u] - h."""
+        S, drift = self._constraint(q, nu)
+        v_pin = S.dot(nu)
+        M_red, b = self._reduced(q, S, v_pin, drift)
+        forces = self._forces
+        forces[2:] = u
+        np.subtract(forces, b, out=b)
+        # M_red is symmetric positive definite; its transpose view is the same matrix in
+        # the Fortran order LAPACK works in, so no copy (arguments: lower, overwrite_a,
+        # overwrite_b).
+        _, nu_dot, info = _dposv(M_red.T, b, 0, 1, 1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"reduced mass matrix not positive definite at q = {q}")
+        return v_pin, nu_dot
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Reduced mass matrix [[M_h, T_h], [T_h^T, M_p]] ((2+m) x (2+m)) [SI]."""
@@ -261,31 +291,25 @@ class HoopPoleModel:
         return M_red[:2, :2], h[:2], M_red[:2, 2:], M_red[2:, 2:], h[2:]
 
     def forward_dynamics(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """nu_dot = [gamma_dd, psi_dd, qp_dd] under the pole input u [N, N m]."""
+        """nu_dot = [gamma_dd, psi_dd, qp_dd] under the pole input u [N, N m]; ValueError if
+        the inputs are not finite or so large that the accelerations overflow."""
         q, nu = self.check_state(q, nu)
         u = check_vector(u, self.m, "u")
-        return self._solve(*self._reduced_at(q, nu), u, q)
-
-    @staticmethod
-    def _solve(M_red: np.ndarray, h: np.ndarray, u: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """nu_dot from M_red nu_dot = [0; u] - h."""
-        np.negative(h, out=h)
-        h[2:] += u
-        _, nu_dot, info = lapack.dposv(M_red, h)  # M_red is symmetric positive definite
-        if info != 0:
-            raise np.linalg.LinAlgError(f"reduced mass matrix not positive definite at q = {q}")
+        nu_dot = self._motion(q, nu, u)[1]
+        if not np.isfinite(nu_dot).all():
+            raise ValueError(f"non-finite accelerations {nu_dot.tolist()}: state or input too "
+                             f"large for float64")
         return nu_dot
 
-    def rhs(self, y: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """d/dt [q; nu] for the stacked state y = [q; nu] (integrators' fast path; inputs
-        are not validated)."""
+    def rhs(self, y: np.ndarray, u: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """d/dt [q; nu] for the stacked state y = [q; nu], written into `out` if given
+        (integrators' fast path; inputs are not validated)."""
         nq = self.nq
-        q, nu = y[:nq], y[nq:]
-        S, drift = self._constraint(q, nu)
-        v_pin = S @ nu
-        out = np.empty(nq + self.nv)
+        v_pin, nu_dot = self._motion(y[:nq], y[nq:], u)
+        if out is None:
+            out = np.empty(nq + self.nv)
         out[:nq] = v_pin[self._q_from_pin]
-        out[nq:] = self._solve(*self._reduced(q, S, v_pin, drift), u, q)
+        out[nq:] = nu_dot
         return out
 
     def state_derivative(
@@ -300,7 +324,7 @@ class HoopPoleModel:
         """Total mechanical energy of hoop and pole [J] (potential zero at world z = 0)."""
         q, nu = self.check_state(q, nu)
         q_pin = q[self._pin_from_q]
-        v_pin = self._constraint(q, nu)[0] @ nu
+        v_pin = self._constraint(q, nu)[0].dot(nu)
         kinetic = pin.computeKineticEnergy(self.pin_model, self.pin_data, q_pin, v_pin)
         potential = pin.computePotentialEnergy(self.pin_model, self.pin_data, q_pin)
         return float(kinetic + potential)
@@ -326,8 +350,8 @@ class HoopPoleModel:
         nu_dot = check_vector(nu_dot, self.nv, "nu_dot")
         q_pin = q[self._pin_from_q]
         S, drift = self._constraint(q, nu)
-        a_pin = S @ nu_dot + drift
-        pin.rnea(self.pin_model, self.pin_data, q_pin, S @ nu, a_pin)
+        a_pin = S.dot(nu_dot) + drift
+        pin.rnea(self.pin_model, self.pin_data, q_pin, S.dot(nu), a_pin)
         pin.forwardKinematics(self.pin_model, self.pin_data, q_pin)  # rnea leaves oMi stale
 
     def contact_wrench(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> ContactWrench:
@@ -338,22 +362,19 @@ class HoopPoleModel:
         contact frame (x_c, y_c, z_c) of SPEC §1.
         """
         self._transmitted(q, nu, nu_dot)
-        # Wrench on the hoop about its centre, in the hoop joint frame.
-        wrench = self.pin_data.f[self._hoop_joint]
-        hoop = self.pin_data.oMi[self._hoop_joint]
-        contact = self.pin_data.oMi[self._phi_joint]  # origin at c, axes (x_c, y_c, z_c)
-        force_w = hoop.rotation @ wrench.linear
-        moment_centre_w = hoop.rotation @ wrench.angular
-        # tau_c = tau_o + (o_h - c) x F
-        moment_c_w = moment_centre_w + np.cross(hoop.translation - contact.translation, force_w)
-        force_c = contact.rotation.T @ force_w
-        moment_c = contact.rotation.T @ moment_c_w
+        # Wrench on the hoop about its centre, in the hoop joint frame; moved to the world
+        # (about the world origin), then to the contact frame (origin at c, axes
+        # (x_c, y_c, z_c)): tau_c = tau_o + (o_h - c) x F. Pinocchio's Force accessors are
+        # views into the (temporary) Force, hence the copies.
+        world = self.pin_data.oMi[self._hoop_joint].act(self.pin_data.f[self._hoop_joint])
+        at_contact = self.pin_data.oMi[self._phi_joint].actInv(world)
+        f_x, f_y, f_z, n_x, n_y, n_z = at_contact.vector.tolist()
         return ContactWrench(
-            normal=float(force_c[0]),
-            tangential=force_c[1:].copy(),
-            torsion=float(moment_c[0]),
-            rolling_moment=moment_c[1:].copy(),
-            force_world=force_w,
+            normal=f_x,
+            tangential=np.array([f_y, f_z]),
+            torsion=n_x,
+            rolling_moment=np.array([n_y, n_z]),
+            force_world=world.linear.copy(),
         )
 
     def hoop_wrench_on_pole(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray

@@ -26,12 +26,18 @@ from hoop_core.control.controller import (
 )
 from hoop_core.control.pole_lqr import GAIN_SCHEDULES
 from hoop_core.control.zero_dynamics import ZERO_DYNAMICS_VARIANTS
+from hoop_core.estimation.loop_estimators import (
+    ESTIMATORS,
+    estimation_summary,
+    make_loop_estimator,
+)
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import POLE_DOFS, Params
-from hoop_core.plant import ModelPlant, Plant
+from hoop_core.plant import PLANT_DT, ModelPlant, Plant
 from hoop_core.report.metrics import jsonable, summarize
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_core.timeseries import save_timeseries
+from hoop_core.vision.sensor import CameraConfig
 
 PHYSICS = ("model", "mujoco")
 
@@ -72,10 +78,21 @@ def build_parser() -> argparse.ArgumentParser:
                         help="look the LQR gain up by measured theta or by time")
     parser.add_argument("--control-period", type=float, default=0.005, help="T [s]")
     parser.add_argument("--vision-period", type=float, default=0.02, help="T_v [s]")
-    parser.add_argument("--plant-dt", type=float, default=1e-3,
-                        help="RK4 step [s] of the model plant")
+    parser.add_argument("--plant-dt", type=float, default=PLANT_DT,
+                        help="RK4 step [s] of the model plant (at most; the convergence "
+                             "study of docs/reproduction.md chose 3 steps per period)")
     parser.add_argument("--physics", choices=PHYSICS, default="model",
                         help="plant: the rolling model (RK4) or MuJoCo's contact world")
+    parser.add_argument("--estimator", choices=ESTIMATORS, default="truth_samples",
+                        help="hoop estimator: the true state at the vision instants, or the "
+                             "emulated camera (PnP, inverse kinematics, delayed-frame filter)")
+    parser.add_argument("--pixel-noise", type=float, default=CameraConfig.pixel_noise,
+                        help="camera: pixel noise std [px]")
+    parser.add_argument("--latency", type=float, default=CameraConfig.latency,
+                        help="camera: exposure to estimate [s]")
+    parser.add_argument("--drop-rate", type=float, default=CameraConfig.drop_rate,
+                        help="camera: probability of losing a frame")
+    parser.add_argument("--seed", type=int, default=0, help="camera: noise and drop seed")
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/offline-<date>-<time>)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -121,6 +138,10 @@ def main(argv: list[str] | None = None) -> int:
         config = config_from_args(args, params)
         timing = LoopTiming(args.control_period, args.vision_period, args.plant_dt)
         q0, nu0 = initial_state(model, parse_assignments(args.init))
+        camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
+                              drop_rate=args.drop_rate)
+        estimator = make_loop_estimator(args.estimator, model, timing.control_period,
+                                        timing.ticks_per_frame, camera, args.seed)
         if not (math.isfinite(args.duration) and args.duration > 0.0):
             raise ValueError(f"--duration must be positive, got {args.duration}")
     except ValueError as error:
@@ -142,20 +163,23 @@ def main(argv: list[str] | None = None) -> int:
         log(f"  t = {t:6.2f} / {args.duration:.2f} s   real-time factor {t / elapsed:5.1f}")
 
     run = run_closed_loop(plant, controller, q0, nu0, args.duration, timing,
-                          progress=None if args.quiet else progress)
+                          progress=None if args.quiet else progress, estimator=estimator)
     wall = float(run.extra["wall_time"])
     summary = summarize(run, params, args.pole_dofs, config.backstepping.gamma_dot_d,
                         config.backstepping.z_od, realtime_factor=run.t[-1] / wall)
     summary["controller"] = config.variant
     summary["nullspace"] = config.nullspace
     summary["physics"] = args.physics
+    summary["estimator"] = args.estimator
+    summary["estimation"] = estimation_summary(run)
     save_timeseries(out / "timeseries.npz", run, args.pole_dofs)
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     (out / "config.json").write_text(json.dumps(
         {"params": dataclasses.asdict(params), "controller": dataclasses.asdict(config),
          "timing": dataclasses.asdict(timing), "pole_dofs": args.pole_dofs,
          "initial_q": q0.tolist(), "initial_nu": nu0.tolist(), "duration": args.duration,
-         "physics": args.physics, "plant": plant_settings},
+         "physics": args.physics, "plant": plant_settings, "estimator": args.estimator,
+         "camera": dataclasses.asdict(camera), "seed": args.seed},
         indent=2) + "\n")
     if not args.no_figures:
         from hoop_core.report.figures import write_figures

@@ -10,6 +10,7 @@ Two plants satisfy it: `ModelPlant` (the model `HoopPoleModel` itself, RK4) and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -17,6 +18,12 @@ import numpy as np
 
 from hoop_core.integrate import rk4_advance
 from hoop_core.model import HoopPoleModel, check_vector
+
+# The model plant's RK4 step [s]: three steps per 5 ms control period. Chosen by the
+# convergence study (`hoop_core.plant_convergence`, docs/reproduction.md): on the paper's
+# scenario the state stays within 6.4e-7 of a 0.25 ms reference (the bound is 1e-6;
+# 1 ms: 8.3e-8, 2.5 ms: 3.3e-6).
+PLANT_DT = 0.005 / 3
 
 
 @dataclass(frozen=True)
@@ -56,7 +63,7 @@ class ModelPlant:
     """The model as the plant: `rk4_advance` of `HoopPoleModel` in steps of at most dt [s],
     stopping at the model's validity domain (SPEC §2)."""
 
-    def __init__(self, model: HoopPoleModel, dt: float = 1e-3) -> None:
+    def __init__(self, model: HoopPoleModel, dt: float = PLANT_DT) -> None:
         if not isinstance(model, HoopPoleModel):
             raise TypeError(f"model must be a HoopPoleModel, got {type(model).__name__}")
         if not (np.isfinite(dt) and dt > 0.0):
@@ -64,6 +71,8 @@ class ModelPlant:
         self.model = model
         self.dt = float(dt)
         self._state: tuple[np.ndarray, np.ndarray] | None = None
+        # (u, d/dt [q; nu]) at the current state, from `acceleration`, for the next advance.
+        self._slope: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self, q: np.ndarray, nu: np.ndarray) -> PlantStep:
         """Start from (q, nu), which must lie inside the model's domain."""
@@ -72,15 +81,30 @@ class ModelPlant:
         if violation is not None:
             raise ValueError(f"initial state outside the model's domain: {violation}")
         self._state = (q, nu)
+        self._slope = None
         return PlantStep(q, nu)
+
+    def acceleration(self, u: np.ndarray) -> np.ndarray:
+        """nu_dot (`HoopPoleModel.forward_dynamics`, bit for bit) at the current state
+        under u; the next advance holding the same u reuses it as its first RK4 stage."""
+        if self._state is None:
+            raise RuntimeError("reset the plant before asking its acceleration")
+        u = check_vector(u, self.model.m, "u")
+        slope = self.model.rhs(np.concatenate(self._state), u)
+        self._slope = (u.copy(), slope)
+        return slope[self.model.nq :].copy()
 
     def advance(self, u: np.ndarray, duration: float) -> PlantStep:
         """RK4 over `duration` [s] with u held (see `rk4_advance`)."""
         if self._state is None:
             raise RuntimeError("reset the plant before advancing it")
         u = check_vector(u, self.model.m, "u")
-        if not (np.isfinite(duration) and duration > 0.0):
+        if not (math.isfinite(duration) and duration > 0.0):
             raise ValueError(f"duration must be positive, got {duration}")
-        q, nu, violation = rk4_advance(self.model, *self._state, u, duration, self.dt)
+        slope = None
+        if self._slope is not None and (self._slope[0] == u).all():
+            slope = self._slope[1]
+        self._slope = None
+        q, nu, violation = rk4_advance(self.model, *self._state, u, duration, self.dt, slope)
         self._state = (q, nu)
         return PlantStep(q, nu, violation)

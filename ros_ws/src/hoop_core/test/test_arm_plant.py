@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from hoop_core import HoopPoleModel, Params
+from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.closed_loop import build_arm_loop, run_arm_closed_loop
 from hoop_core.arm.feasibility import (
     ARM_SCENARIOS,
@@ -20,9 +21,15 @@ from hoop_core.arm.feasibility import (
 from hoop_core.arm.plant import (
     DIAGNOSTICS,
     TALOS_LEFT_ARM,
+    TORQUE_DIAGNOSTICS,
     ArmCarrier,
+    ArmTorquePlant,
+    JointFriction,
     arm_state,
+    coupled_state,
+    hoop_reading,
     joint_limit_violation,
+    model_state,
     real_pole_params,
 )
 from hoop_core.arm.talos import PoleMount, TalosArm, grasp_offset
@@ -68,10 +75,13 @@ def test_carrier_gives_the_arm_joints_and_hangs_the_contact_chain_on_the_pole_fr
     rng = np.random.default_rng(1)
     for _ in range(10):
         q, _ = random_state(coupled, arm, rng)
-        pole = arm.forward_kinematics(q[5:])
-        R_wp, o_p = coupled.pole_pose_world(q)
+        pole = arm.forward_kinematics(q[5:])  # in base_link
+        R_wp, o_p = coupled.pole_pose_world(q)  # in the hoop model's world (origin o_ref)
         np.testing.assert_allclose(R_wp, pole.rotation, atol=1e-14)
-        np.testing.assert_allclose(o_p, pole.translation, atol=1e-14)
+        np.testing.assert_allclose(o_p, pole.translation - arm.reference.translation,
+                                   atol=1e-14)
+        s = arm.coordinates(pole)
+        np.testing.assert_allclose(o_p, s[:3], atol=1e-14)  # o_p - o_ref = (x, y, z)
         R_wh, o_h = coupled.hoop_pose_world(q)
         frame = contact_frame(q[:5], coupled.params)
         np.testing.assert_allclose(o_h, o_p + R_wp @ frame.o_h, atol=1e-14)
@@ -212,19 +222,26 @@ def test_short_closed_loop_on_the_arm_from_the_steady_orbit(
     assert result.summary()["stop_reason"] == "completed"
 
 
-def test_first_reading_is_the_wrench_of_the_first_torque(
+def test_first_reading_is_the_wrench_under_the_gravity_torque(
         orbit: tuple[np.ndarray, np.ndarray]) -> None:
-    """The F/T reading the first torques use is the one those torques cause (fixed point)."""
+    """The F/T reading the first torques use is the hoop's wrench with the arm holding its
+    posture (the gravity torque held before the start); the next one is that of the
+    first torques."""
     plant, controller = build_arm_loop(SCENARIO)
     step = plant.reset(*orbit)
     assert set(step.diagnostics) == set(DIAGNOSTICS)
     q, nu = plant.state
+    gravity = plant.arm.gravity_torque(q[5:])
+    expected, normal = hoop_reading(plant.coupled, q, nu, gravity)
+    assert step.diagnostics["arm_contact_normal"] == normal > 0.0
     u = controller.step(0.0, step.q, step.nu).u
     plant.advance(u, SCENARIO.control_period)
     log = plant.log()
-    expected = plant.coupled.hoop_wrench_on_pole(
-        q, nu, plant.coupled.forward_dynamics(q, nu, log.tau[0]))
-    np.testing.assert_allclose(log.wrist_wrench[0], expected, rtol=1e-4, atol=1e-5)
+    np.testing.assert_array_equal(log.wrist_wrench[0], expected)
+    q1, nu1 = plant.state
+    after, _ = hoop_reading(plant.coupled, q1, nu1, log.tau[0])
+    np.testing.assert_array_equal(plant.torque_plant.wrist_wrench, after)
+    assert np.linalg.norm(expected[:3]) > 1.0  # the hoop's centripetal load, several N
 
 
 def test_saturation_is_counted_and_a_joint_limit_stops_the_plant(
@@ -265,3 +282,127 @@ def test_bad_inputs_are_rejected(orbit: tuple[np.ndarray, np.ndarray]) -> None:
         run_arm_closed_loop("nope", duration=0.1, start=orbit)
     with pytest.raises(ValueError, match="dt"):
         type(plant)(Params.paper(), plant.shaping, dt=0.0)
+
+
+# ---- the torque-driven plant (hoop_sim's plant: talos_arm) -------------------------------
+@pytest.fixture(scope="module")
+def arm_start(arm: TalosArm, orbit: tuple[np.ndarray, np.ndarray]
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The steady orbit on the arm: the coupled model's state."""
+    return coupled_state(arm, HoopPoleModel(SCENARIO.params, "xy_rxry"), *orbit)
+
+
+def test_torque_plant_saturates_counts_and_stops_at_a_joint_limit(
+        arm: TalosArm, arm_start: tuple[np.ndarray, np.ndarray]) -> None:
+    plant = ArmTorquePlant(SCENARIO.params, arm)
+    start = plant.reset(*arm_start)
+    assert set(start.diagnostics) == set(TORQUE_DIAGNOSTICS)
+    gravity = arm.gravity_torque(arm_start[0][5:])
+    step = plant.advance(gravity, 0.005)  # inside the limits: nothing counted
+    assert step.violation is None and plant.saturated_steps == 0
+    tau = gravity.copy()
+    tau[0] = -3.0 * arm.effort_limit[0]  # the shoulder, far beyond its 44.6 N m
+    step = plant.advance(tau, 0.005)
+    assert step.violation is None and step.diagnostics["arm_saturated_joints"] == 1.0
+    assert plant.applied[0] == -arm.effort_limit[0]  # saturated, not the command
+    assert plant.saturated_steps == 1 and plant.saturated_joint_steps.tolist() == [
+        1, 0, 0, 0, 0, 0, 0]
+    assert plant.peak_effort_ratio == pytest.approx(3.0)
+    for _ in range(200):  # held at the limit, the arm speeds up past a limit
+        last = plant.state
+        step = plant.advance(tau, 0.005)
+        if step.violation is not None:
+            break
+    assert step.violation.startswith("joint limit: arm_left_")
+    np.testing.assert_array_equal(step.q, last[0])  # the last state inside
+    assert math.isnan(step.diagnostics["arm_contact_normal"])
+    assert plant.stopped == step.violation
+    with pytest.raises(RuntimeError, match="stopped"):
+        plant.advance(gravity, 0.005)
+    with pytest.raises(ValueError, match="tau must have"):
+        plant.reset(*arm_start)
+        plant.advance(np.zeros(4), 0.005)
+    q_out = arm_start[0].copy()
+    q_out[5 + 6] = arm.upper[6] + 0.01
+    with pytest.raises(ValueError, match="arm_left_7_joint"):
+        plant.reset(q_out, arm_start[1])
+
+
+def test_joint_friction_does_the_work_it_should(
+        arm: TalosArm, arm_start: tuple[np.ndarray, np.ndarray]) -> None:
+    """Under a constant torque tau and joint friction, the energy of arm, pole and hoop
+    changes by the work of tau plus that of the friction, integrated along the motion."""
+    tau = arm.gravity_torque(arm_start[0][5:])
+    for friction in (JointFriction(), JointFriction(damping=0.5, coulomb=0.05)):
+        plant = ArmTorquePlant(SCENARIO.params, arm, dt=2.5e-4, friction=friction)
+        q, nu = arm_start
+        plant.reset(q, nu)
+        energy = [plant.model.energy(q, nu)]
+        power = [float(nu[2:] @ (tau + friction.torque(nu[2:])))]
+        friction_power = [float(nu[2:] @ friction.torque(nu[2:]))]
+        for _ in range(20):
+            step = plant.advance(tau, 0.001)
+            assert step.violation is None
+            v = step.nu[2:]
+            energy.append(plant.model.energy(step.q, step.nu))
+            power.append(float(v @ (tau + friction.torque(v))))
+            friction_power.append(float(v @ friction.torque(v)))
+        work = float(np.trapezoid(power, dx=0.001))
+        dissipated = -float(np.trapezoid(friction_power, dx=0.001))
+        change = energy[-1] - energy[0]
+        if friction.active:
+            assert dissipated > 1e-3
+            assert abs(change - work) < 0.02 * dissipated
+        else:
+            assert dissipated == 0.0
+            assert abs(change - work) < 1e-4 * abs(work) + 1e-7
+
+
+def test_wrench_noise_is_seeded_and_of_the_given_size(
+        arm: TalosArm, arm_start: tuple[np.ndarray, np.ndarray]) -> None:
+    sigma = (0.5, 0.05)
+    readings = {}
+    for seed in (1, 1, 2):
+        plant = ArmTorquePlant(SCENARIO.params, arm, wrench_noise=sigma, seed=seed)
+        plant.reset(*arm_start)
+        noise = [plant.wrist_wrench - plant.hoop_wrench]
+        tau = arm.gravity_torque(arm_start[0][5:])
+        for _ in range(60):
+            plant.advance(tau, 0.001)
+            noise.append(plant.wrist_wrench - plant.hoop_wrench)
+        readings.setdefault(seed, []).append(np.array(noise))
+    np.testing.assert_array_equal(readings[1][0], readings[1][1])
+    assert not np.allclose(readings[1][0], readings[2][0])
+    noise = np.concatenate([readings[1][0], readings[2][0]])
+    assert noise[:, :3].std() == pytest.approx(sigma[0], rel=0.15)
+    assert noise[:, 3:].std() == pytest.approx(sigma[1], rel=0.15)
+    exact = ArmTorquePlant(SCENARIO.params, arm)
+    exact.reset(*arm_start)
+    np.testing.assert_array_equal(exact.wrist_wrench, exact.hoop_wrench)
+    with pytest.raises(ValueError, match="wrench_noise"):
+        ArmTorquePlant(SCENARIO.params, arm, wrench_noise=(-1.0, 0.0))
+    with pytest.raises(ValueError, match="friction"):
+        JointFriction(damping=-0.1)
+
+
+def test_offline_arm_plant_is_the_shaping_on_the_torque_plant(
+        arm: TalosArm, orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    """ArmPlant = the inertia shaping (fed the torque plant's reading) driving an
+    ArmTorquePlant: stepping the two parts by hand gives the same states, bit for bit."""
+    plant, controller = build_arm_loop(SCENARIO)
+    setup = ArmSetup(SCENARIO)
+    shaping = setup.make_shaping(setup.make_arm())
+    torque = ArmTorquePlant(SCENARIO.params, shaping.arm, dt=plant.dt)
+    step = plant.reset(*orbit)
+    torque.reset(*coupled_state(shaping.arm, plant.model, *orbit))
+    for k in range(20):
+        u = controller.step(k * 0.005, step.q, step.nu).u
+        q, nu = torque.state
+        tau = shaping.step(q[5:], nu[2:], u, torque.wrist_wrench).tau
+        torque.advance(tau, 0.005)
+        step = plant.advance(u, 0.005)
+        np.testing.assert_array_equal(plant.state[0], torque.state[0])
+        np.testing.assert_array_equal(plant.state[1], torque.state[1])
+        q_model, nu_model, _ = model_state(shaping.arm, *torque.state)
+        np.testing.assert_array_equal(step.q, q_model)
+        np.testing.assert_array_equal(step.nu, nu_model)

@@ -233,6 +233,30 @@ def test_first_measurement_initializes_in_the_past() -> None:
     np.testing.assert_allclose(f.nu_h, [0.8, 0.0])
 
 
+def test_a_prior_initializes_the_filter_and_counts_as_fused() -> None:
+    """initialize: the prior is the estimate at its time (age 0, not stale), a frame of
+    that instant updates it, a callable hoop acceleration is evaluated per propagation;
+    bad priors and a prior after a measurement are refused."""
+    f = HoopFilter(PARAMS)
+    x = np.concatenate([_measurement(0), [0.8, 0.1]])
+    P = np.diag([1e-6] * 5 + [1e-4] * 2)
+    for bad, match in ((x[:6], "x"), (np.full(7, np.nan), "x")):
+        with pytest.raises(ValueError, match=match):
+            f.initialize(0.0, bad, P)
+    with pytest.raises(ValueError, match="positive definite"):
+        f.initialize(0.0, x, -P)
+    f.initialize(0.0, x, P)
+    assert f.initialized and not f.stale and f.age_of_last_measurement == 0.0
+    np.testing.assert_array_equal(f.state, x)
+    starts = []
+    f.predict(0.0, T, lambda state, dt: starts.append((state.copy(), dt)) or np.zeros(2))
+    assert len(starts) == 1 and np.array_equal(starts[0][0], x) and starts[0][1] == T
+    assert f.update(0.0, x[:5] + 1e-4, R5)  # the prior's instant: repropagated from it
+    assert len(starts) == 2 and f.nu_h[0] == pytest.approx(0.8, abs=1e-3)
+    with pytest.raises(ValueError, match="already has an estimate"):
+        f.initialize(T, x, P)
+
+
 def test_stale_flag_age_and_history_rejection() -> None:
     f = HoopFilter(PARAMS, HoopFilterConfig(stale_after_frames=3, history=0.05))
     f.update(0.0, _measurement(0), R5)

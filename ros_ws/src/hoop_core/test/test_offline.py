@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hoop_core import Params
 from hoop_core.offline import main
+from hoop_core.plant import PLANT_DT
 from hoop_core.timeseries import load_timeseries
 
 SUMMARY_KEYS = {
@@ -55,7 +58,7 @@ def test_run_folder_holds_figures_and_a_readable_time_series(default_run: Path) 
     assert run.q.shape == (6001, 9) and run.u.shape == (6001, 4)
     np.testing.assert_allclose(np.diff(run.t), 0.005, atol=1e-12)
     config = json.loads((default_run / "config.json").read_text())
-    assert config["timing"]["plant_dt"] == 1e-3
+    assert config["timing"]["plant_dt"] == PLANT_DT
 
 
 def test_paper_variant_fails_and_says_why(tmp_path_factory: pytest.TempPathFactory) -> None:
@@ -73,10 +76,13 @@ def test_without_null_space_the_pole_diverges(tmp_path_factory: pytest.TempPathF
     s = json.loads((out / "summary.json").read_text())
     assert s["nullspace"] is False
     assert s["stop_reason"] != "completed" or s["pole_xy_abs_max"] > 5.0
+    # The divergence is exponential (SPEC §7.3), so the instant and state at which the run
+    # stops depend on the plant step (1.70 s at 0.5 ms, 1.97 s at 1 ms, 2.44 s at 5/3 ms,
+    # past 3 s at 0.25 ms): compare the excursion after 1 s with its early size instead.
     run, _ = load_timeseries(out / "timeseries.npz")
     early = np.abs(run.q[(run.t > 0.2) & (run.t < 0.4), 5:]).max()
-    late = np.abs(run.q[run.t > run.t[-1] - 0.2, 5:]).max()
-    assert late > 20 * early
+    late = np.abs(run.q[run.t > 1.0, 5:]).max()
+    assert late > 10 * early
 
 
 @pytest.mark.parametrize(
@@ -96,3 +102,17 @@ def test_bad_arguments_exit_2_with_a_clear_message(
 ) -> None:
     assert main(["--quiet", "--out", str(tmp_path), *args]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_summary_of_an_empty_run_is_nan_not_an_error():
+    """A run interrupted before its first tick (Ctrl-C during start-up) still gets a
+    summary: every metric NaN, the stop reason kept."""
+    from hoop_core.integrate import Trajectory
+    from hoop_core.report.metrics import summarize
+
+    empty = Trajectory(t=np.zeros(0), q=np.zeros((0, 9)), nu=np.zeros((0, 6)),
+                       u=np.zeros((0, 4)), stop_reason="interrupted at t = 0.000 s")
+    summary = summarize(empty, Params.paper(), "xy_rxry", 4.0, 0.3, math.nan)
+    assert summary["stop_reason"] == "interrupted at t = 0.000 s"
+    for key in ("gamma_dot_err_max", "theta_dot_min", "pole_xy_abs_max", "pole_alpha_abs_max"):
+        assert math.isnan(summary[key]), key

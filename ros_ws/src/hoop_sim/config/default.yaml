@@ -4,15 +4,26 @@
 # node loads this file.
 /**:
   ros__parameters:
-    plant: ideal                # ideal | talos_arm (later issue)
     physics: model              # model (rolling model, RK4) | mujoco (contact world)
-    plant_dt: 0.001             # s, RK4 step (at most control_period)
+    plant_dt: 0.0016666666666666668  # s, RK4 step (at most control_period): hoop_core.plant.PLANT_DT
     duration: 30.0              # s of sim time; 0 = until stopped
     command_timeout: 10.0       # s (wall), lockstep: wait for the command of a tick
     initial_state: ""           # NAME=VALUE overrides of the paper's initial state (SPEC section 4)
     marker_period: 0.02         # s (sim) between /hoop/markers
+    # Contact loss (the model's contact force pulls, or needs more friction than this):
+    # record (default: the paper's transient pulls for 45 ms) | stop the run.
+    on_contact_loss: record
+    friction_coefficient: 1.0
     # Start-up handshake, before the first tick: the states reach hoop_control (which
-    # subscribes only once its own outputs are matched) and the recorder, the pose
-    # hoop_vision_emu and the recorder; /clock: hoop_sim, hoop_control, hoop_vision_emu
+    # subscribes only once its own outputs are matched) and the recorder, the hoop and
+    # pole poses hoop_vision_emu and the recorder; /clock: hoop_sim, hoop_control, hoop_vision_emu
     # (their sim-time clocks) and the recorder.
-    wait_for_subscribers: "/pole/joint_states:2 /hoop/contact_state_truth:2 /hoop/pose_truth:2 /hoop/markers:1 /clock:4"
+    wait_for_subscribers: "/pole/joint_states:2 /hoop/contact_state_truth:2 /hoop/pose_truth:2 /pole/pose_truth:2 /hoop/markers:1 /clock:4"
+    # plant: talos_arm (graph.yaml: plant, arm_scenario, grasp, pole_mass): the arm's joint
+    # friction, the wrist F/T reading's noise; the wrench goes where the joint states go.
+    joint_damping: 0.0          # N m s/rad, viscous friction of each arm joint
+    joint_coulomb_friction: 0.0 # N m, Coulomb friction of each arm joint (smoothed)
+    wrist_wrench_force_noise: 0.0   # N, standard deviation per force component
+    wrist_wrench_moment_noise: 0.0  # N m, standard deviation per moment component
+    wrist_wrench_seed: 0
+    arm_wait_for_subscribers: "/pole/wrist_wrench:2"

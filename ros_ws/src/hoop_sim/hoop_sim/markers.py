@@ -2,8 +2,11 @@
 
 Pole: a CYLINDER at the pole pose (l_p long, radius r_p); hoop: a LINE_STRIP ring of
 radius l_h in the hoop's plane, its points fixed in the hoop frame and the marker at the
-hoop pose (width 2 r_h); contact point: a SPHERE. The markers are built once and only
-their stamps and poses change (message construction dominates the cost in Python).
+hoop pose (width 2 r_h); contact point: a SPHERE. On TALOS's arm (the coupled model of
+hoop_core.arm.plant.ArmCarrier) also the arm: a LINE_STRIP from the base (base_link's
+origin) through the 7 joint origins to the grasp point, and a SPHERE_LIST at the joints.
+The markers are built once and only their stamps and poses / points change (message
+construction dominates the cost in Python).
 """
 
 from __future__ import annotations
@@ -16,11 +19,14 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hoop_control.msg_conv import WORLD_FRAME, fill_pose, stamp
+from hoop_core.arm.plant import ArmCarrier
 from hoop_core.kinematics import contact_frame
 from hoop_core.model import HoopPoleModel
 
 NAMESPACE = "hoop"
-POLE_ID, HOOP_ID, CONTACT_ID = range(3)
+POLE_ID, HOOP_ID, CONTACT_ID, ARM_ID, ARM_JOINTS_ID = range(5)
+ARM_LINK_WIDTH = 0.03  # m
+ARM_JOINT_DIAMETER = 0.05  # m
 RING_POINTS = 48
 CONTACT_DIAMETER = 0.02  # m
 _IDENTITY = np.eye(3)
@@ -51,6 +57,19 @@ class SceneMarkers:
         self._contact.scale.x = self._contact.scale.y = self._contact.scale.z = CONTACT_DIAMETER
         fill_pose(self._contact.pose, _IDENTITY, np.zeros(3))
         self.array = MarkerArray(markers=[self._pole, self._hoop, self._contact])
+        self._arm = model.carrier if isinstance(model.carrier, ArmCarrier) else None
+        if self._arm is not None:
+            self._arm_joints = [model.pin_model.getJointId(n) for n in model.pole_names]
+            self._links = _marker(ARM_ID, Marker.LINE_STRIP, (0.25, 0.35, 0.8, 1.0))
+            self._links.scale.x = ARM_LINK_WIDTH
+            self._links.points = [Point() for _ in range(len(self._arm_joints) + 2)]
+            self._joints = _marker(ARM_JOINTS_ID, Marker.SPHERE_LIST, (0.1, 0.1, 0.3, 1.0))
+            self._joints.scale.x = self._joints.scale.y = self._joints.scale.z = (
+                ARM_JOINT_DIAMETER)
+            self._joints.points = self._links.points[1:-1]
+            for marker in (self._links, self._joints):
+                fill_pose(marker.pose, _IDENTITY, np.zeros(3))
+            self.array.markers += [self._links, self._joints]
 
     def update(self, q: np.ndarray, time_ns: int) -> MarkerArray:
         """The markers of the state q (SPEC §1 order) at sim time time_ns [ns]."""
@@ -61,6 +80,13 @@ class SceneMarkers:
         c = R_p @ contact_frame(q[:5], model.params).c + o_p
         position = self._contact.pose.position
         position.x, position.y, position.z = (float(v) for v in c)
+        if self._arm is not None:  # oMi: the joints' placements of pole_pose_world's pass
+            data = model.pin_data
+            base = -self._arm.arm.reference.translation
+            grasp = o_p - self._arm.arm.mount.com_above_grasp * R_p[:, 2]
+            origins = [base, *(data.oMi[j].translation for j in self._arm_joints), grasp]
+            for point, origin in zip(self._links.points, origins, strict=True):
+                point.x, point.y, point.z = (float(v) for v in origin)
         time = stamp(time_ns)
         for marker in self.array.markers:
             marker.header.stamp = time

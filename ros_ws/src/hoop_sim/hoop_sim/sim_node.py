@@ -1,11 +1,32 @@
-"""``hoop_sim``: the plant (ideal pole, SPEC §1-§2) integrated with hoop_core; owns /clock.
+"""``hoop_sim``: the plant (ideal pole, SPEC §1-§2, or TALOS's arm holding it, §5)
+integrated with hoop_core; owns /clock.
 
 Publishes at every control tick k (sim time t_k = k T, stamps exact in ns):
 /pole/joint_states (q_p, qp_dot), /hoop/contact_state_truth (q_c and its rates),
-/hoop/pose_truth (hoop centre and orientation in `world`), /hoop/markers (every
-marker_period), then /clock = t_k. Applies /pole/effort_cmd (u on the joint names of q_p)
-over [t_k, t_k+1] with u held: the plant is hoop_core.plant.ModelPlant (the model, RK4
-steps of at most plant_dt), as in hoop_core.closed_loop.
+/hoop/pose_truth (hoop centre and orientation in `world`), /pole/pose_truth (pole
+centre of mass and orientation in `world`, for the vision node's occlusion),
+/hoop/markers (every marker_period), then /clock = t_k. Applies /pole/effort_cmd (u on
+the joint names of q_p) over [t_k, t_k+1] with u held: the plant is
+hoop_core.plant.ModelPlant (the model, RK4 steps of at most plant_dt), as in
+hoop_core.closed_loop.
+
+With `plant: talos_arm` the plant is hoop_core.arm.plant.ArmTorquePlant: TALOS's left arm
+carrying the real pole and the hoop (the coupled model), driven by the joint torques of
+/arm/effort_cmd (effort, the arm's joint names, stamped t_k; paired by stamp as
+/pole/effort_cmd is on the ideal plant, which is then hoop_control's record of u),
+saturated at the URDF effort limits (counted), with the optional joint friction
+(joint_damping, joint_coulomb_friction), the joint limits checked (`plant: joint limit:
+...` ends the run). /pole/joint_states carries the 7 arm joints; /pole/wrist_wrench
+(geometry_msgs/WrenchStamped, frame `world`, published before the joint states of each
+tick) is the wrist F/T reading: the hoop's wrench on the pole, force [N] and moment [N m]
+about the pole's centre of mass, in world axes, for the accelerations under the torques
+held over the period just ended (at t = 0: under the gravity torque, the arm holding its
+posture), with seeded Gaussian noise (wrist_wrench_force_noise, _moment_noise, _seed).
+`world` is then the hoop model's: TALOS's base_link axes, the origin at the pole's centre
+of mass at the nominal posture (so poses compare with the ideal plant's); the markers
+add the arm. The arm scenario, grasp and pole mass (arm_scenario, grasp, pole_mass, shared
+with hoop_control) select the hoop and the start: the scenario's steady orbit
+(hoop_core.arm.feasibility.steady_orbit_state, computed at start-up: a few seconds).
 
 Clock modes (parameter `mode`):
 - lockstep: the plant advances one period only once the command stamped t_k has arrived,
@@ -30,18 +51,20 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from hoop_control.msg_conv import (
+    ARM_EFFORT_CMD,
     CLOCK,
     DIAGNOSTICS,
     HOOP_CONTACT_STATE_TRUTH,
@@ -49,6 +72,8 @@ from hoop_control.msg_conv import (
     HOOP_POSE_TRUTH,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
+    POLE_POSE_TRUTH,
+    POLE_WRIST_WRENCH,
     MessageError,
     joint_arrays,
     joint_state,
@@ -56,8 +81,10 @@ from hoop_control.msg_conv import (
     pose_stamped,
     stamp,
     stamp_ns,
+    wrench_stamped,
 )
 from hoop_control.node_support import (
+    ARM_SPECS,
     CONTROL_PERIOD_SPEC,
     ERROR,
     MODE_SPEC,
@@ -68,8 +95,12 @@ from hoop_control.node_support import (
     GraphNode,
     Histogram,
     ParamSpec,
+    arm_setup,
     run_node,
 )
+from hoop_core.arm.arm_mode import ArmSetup
+from hoop_core.arm.plant import ArmTorquePlant, JointFriction
+from hoop_core.contact_monitor import ON_CONTACT_LOSS, ContactMonitor
 from hoop_core.contact_world.plant import MujocoPlant
 from hoop_core.integrate import COMPLETED
 from hoop_core.model import HoopPoleModel
@@ -80,7 +111,6 @@ from hoop_sim.markers import SceneMarkers
 
 NODE_NAME = "hoop_sim"
 CONTROLLER_NODE = "hoop_control"  # whose stop_reason on /diagnostics ends the run
-PLANTS = ("ideal", "talos_arm")
 PHYSICS = ("model", "mujoco")
 _WATCHDOG_PERIOD_S = 0.05
 _MISSED_TICK_RATIO = 1.5  # a timer period this many times the nominal one skipped ticks
@@ -88,9 +118,6 @@ _HISTOGRAM_BIN_NS = 10_000  # 10 us bins of the timing statistics
 _JITTER_HISTOGRAM_NS = 50_000_000  # tick period jitter counted within +-50 ms
 _WAIT_HISTOGRAM_NS = 100_000_000  # lockstep command waits counted up to 100 ms
 
-PLANT_SPEC = ParamSpec("plant", Parameter.Type.STRING,
-                       "plant: the ideal pole, or the TALOS arm holding it (later issue)",
-                       choices=PLANTS)
 PHYSICS_SPEC = ParamSpec("physics", Parameter.Type.STRING,
                          "model: the rolling model (RK4); mujoco: the contact world "
                          "(hoop_core.contact_world, friction, slip and contact loss)",
@@ -101,9 +128,25 @@ INITIAL_STATE_SPEC = ParamSpec(
     "names: gamma psi z_o theta phi, the pole coordinates, gamma_dot psi_dot, <pole>_dot")
 PLANT_DT_SPEC = ParamSpec("plant_dt", Parameter.Type.DOUBLE,
                           "RK4 step of the plant (at most control_period)", "s", 1e-6, 1.0)
+ARM_PLANT_SPECS = (
+    ParamSpec("joint_damping", Parameter.Type.DOUBLE,
+              "plant talos_arm: viscous friction of each arm joint", "N m s/rad", 0.0, 10.0),
+    ParamSpec("joint_coulomb_friction", Parameter.Type.DOUBLE,
+              "plant talos_arm: Coulomb friction of each arm joint (smoothed over 0.01 rad/s)",
+              "N m", 0.0, 1.0),
+    ParamSpec("wrist_wrench_force_noise", Parameter.Type.DOUBLE,
+              "plant talos_arm: standard deviation of the F/T reading's force components",
+              "N", 0.0, 100.0),
+    ParamSpec("wrist_wrench_moment_noise", Parameter.Type.DOUBLE,
+              "plant talos_arm: standard deviation of the F/T reading's moment components",
+              "N m", 0.0, 10.0),
+    ParamSpec("wrist_wrench_seed", Parameter.Type.INTEGER,
+              "plant talos_arm: seed of the F/T reading's noise", "", 0, 2**31 - 1),
+)
 SPECS = (
     MODE_SPEC,
-    PLANT_SPEC,
+    *ARM_SPECS,
+    *ARM_PLANT_SPECS,
     PHYSICS_SPEC,
     POLE_DOFS_SPEC,
     CONTROL_PERIOD_SPEC,
@@ -116,18 +159,44 @@ SPECS = (
     INITIAL_STATE_SPEC,
     ParamSpec("marker_period", Parameter.Type.DOUBLE,
               "sim-time period of /hoop/markers (50 Hz or less)", "s", 0.02, 3600.0),
+    ParamSpec("on_contact_loss", Parameter.Type.STRING,
+              "when the model's contact force pulls or needs more friction than "
+              "friction_coefficient: record the event and go on, or stop the run "
+              "(hoop_core.contact_monitor; physics model only)", choices=ON_CONTACT_LOSS),
+    ParamSpec("friction_coefficient", Parameter.Type.DOUBLE,
+              "Coulomb friction coefficient of the hoop-pole contact (contact-loss check)",
+              "", 1e-3, 1e6),
 )
 
 
 @dataclass(frozen=True)
+class SimArm:
+    """plant talos_arm: the setup shared with hoop_control, the joint friction and the F/T
+    reading's noise (standard deviations of its force [N] and moment [N m] components,
+    the seed)."""
+
+    setup: ArmSetup
+    friction: JointFriction
+    wrench_noise: tuple[float, float]
+    wrench_seed: int
+
+
+@dataclass(frozen=True)
 class SimSettings:
-    """The checked parameters of hoop_sim (ROS-free: the launcher checks with it too)."""
+    """The checked parameters of hoop_sim (ROS-free: the launcher checks with it too).
+
+    model: the hoop-pole model whose coordinates the run is read in (with plant
+    talos_arm: the scenario's xy_rxry model, Table I's apparent pole, the pole state by
+    forward kinematics); q0, nu0: its initial state (None with plant talos_arm: the
+    scenario's steady orbit, computed by the node); arm: the arm plant's settings, None
+    for the ideal plant.
+    """
 
     mode: str
     physics: str
     model: HoopPoleModel
-    q0: np.ndarray
-    nu0: np.ndarray
+    q0: np.ndarray | None
+    nu0: np.ndarray | None
     control_period: float
     period_ns: int
     plant_dt: float
@@ -135,12 +204,14 @@ class SimSettings:
     real_time_factor: float
     command_timeout: float
     marker_ticks: int
+    stop_on_contact_loss: bool
+    friction_coefficient: float
+    arm: SimArm | None = None
 
     @classmethod
     def from_params(cls, values: dict) -> SimSettings:
         """Settings from checked parameter values; raises ParameterError (ValueError)."""
-        if values["plant"] != "ideal":
-            raise PLANT_SPEC.not_implemented(values["plant"], "ideal")
+        setup = arm_setup(values)
         T = values["control_period"]
         try:
             ns = period_ns(T, "control_period")
@@ -150,12 +221,26 @@ class SimSettings:
             raise PLANT_DT_SPEC.error(
                 f"{values['plant_dt']} s exceeds control_period ({T} s)"
             )
-        model = HoopPoleModel(Params.paper(), values["pole_dofs"])
-        try:
-            overrides = parse_assignments(values["initial_state"].replace(",", " ").split())
-            q0, nu0 = initial_state(model, overrides)
-        except ValueError as exc:
-            raise INITIAL_STATE_SPEC.error(str(exc)) from None
+        arm = None
+        if setup is None:
+            model = HoopPoleModel(Params.paper(), values["pole_dofs"])
+            try:
+                overrides = parse_assignments(values["initial_state"].replace(",", " ").split())
+                q0, nu0 = initial_state(model, overrides)
+            except ValueError as exc:
+                raise INITIAL_STATE_SPEC.error(str(exc)) from None
+        else:
+            if values["physics"] != "model":
+                raise PHYSICS_SPEC.error(f"{values['physics']}: plant talos_arm runs on the "
+                                         f"rolling model")
+            if values["initial_state"].strip():
+                raise INITIAL_STATE_SPEC.error(
+                    "plant talos_arm starts on the arm scenario's steady orbit")
+            model, q0, nu0 = HoopPoleModel(setup.scenario.params, "xy_rxry"), None, None
+            arm = SimArm(setup, JointFriction(values["joint_damping"],
+                                              values["joint_coulomb_friction"]),
+                         (values["wrist_wrench_force_noise"],
+                          values["wrist_wrench_moment_noise"]), values["wrist_wrench_seed"])
         duration = values["duration"]
         return cls(
             mode=values["mode"], physics=values["physics"], model=model, q0=q0, nu0=nu0,
@@ -165,6 +250,9 @@ class SimSettings:
             real_time_factor=values["real_time_factor"],
             command_timeout=values["command_timeout"],
             marker_ticks=max(1, round(values["marker_period"] / T)),
+            stop_on_contact_loss=values["on_contact_loss"] == "stop",
+            friction_coefficient=values["friction_coefficient"],
+            arm=arm,
         )
 
 
@@ -174,23 +262,35 @@ class SimNode(GraphNode):
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS)
         self.settings = s = SimSettings.from_params(self.params)
-        self.model = s.model
-        self.plant = (ModelPlant(self.model, s.plant_dt) if s.physics == "model"
-                      else MujocoPlant(self.model.params, self.model.pole_dofs))
-        step = self.plant.reset(s.q0, s.nu0)
+        if s.arm is None:
+            self.plant = (ModelPlant(s.model, s.plant_dt) if s.physics == "model"
+                          else MujocoPlant(s.model.params, s.model.pole_dofs))
+            step = self.plant.reset(s.q0, s.nu0)
+            self._command_topic = POLE_EFFORT_CMD
+        else:
+            self.plant, step = self._start_arm_plant(s.arm)
+            self._command_topic = ARM_EFFORT_CMD
+            self.use_arm_handshake()
+        self.model = self.plant.model  # with the arm: the coupled model (q_p = the joints)
         self.q, self.nu = step.q, step.nu
         self._plant_diagnostics = step.diagnostics
-        self.u = np.zeros(self.model.m)  # the command applied last (held in realtime)
+        # The command applied last (held in realtime); on the arm the torque held before
+        # the start (the gravity torque: zero torque would drop the arm).
+        self.u = np.zeros(self.model.m) if s.arm is None else self.plant.applied.copy()
+        self._contact = ContactMonitor(self.model, s.friction_coefficient)
         self.k = 0  # tick of the published state
         self.stop_reason: str | None = None
         self._pole_names = self.model.pole_names
+        self._pub_wrench = (None if s.arm is None
+                            else self.graph_publisher(WrenchStamped, POLE_WRIST_WRENCH))
         self._pub_pole = self.graph_publisher(JointState, POLE_JOINT_STATES)
         self._pub_contact = self.graph_publisher(JointState, HOOP_CONTACT_STATE_TRUTH)
         self._pub_pose = self.graph_publisher(PoseStamped, HOOP_POSE_TRUTH)
+        self._pub_pole_pose = self.graph_publisher(PoseStamped, POLE_POSE_TRUTH)
         self._pub_markers = self.graph_publisher(MarkerArray, HOOP_MARKERS)
         self._markers = SceneMarkers(self.model)
         self._pub_clock = self.graph_publisher(Clock, CLOCK)
-        self.graph_subscription(JointState, POLE_EFFORT_CMD, self._on_command)
+        self.graph_subscription(JointState, self._command_topic, self._on_command)
         self.graph_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics)
         self._started_ns: int | None = None
         self._tick_timer = None
@@ -200,7 +300,6 @@ class SimNode(GraphNode):
         self._window = (0, 0)  # (wall ns, tick) at the last diagnostics
         self._command_waits = Histogram(0, _WAIT_HISTOGRAM_NS, _HISTOGRAM_BIN_NS)
         self._awaiting_since_ns = 0
-        self._stale_commands = 0
         self._latest_command_ns = -1
         self._latest_command = self.u
         self._next: PlantStep | None = None  # realtime: the state of tick k + 1, integrated
@@ -212,6 +311,19 @@ class SimNode(GraphNode):
         self._jitter = Histogram(-_JITTER_HISTOGRAM_NS, _JITTER_HISTOGRAM_NS, _HISTOGRAM_BIN_NS)
         self._missed_ticks = 0
         self.start_when_subscribed(self._start)
+
+    def _start_arm_plant(self, arm: SimArm) -> tuple[ArmTorquePlant, PlantStep]:
+        """The arm plant (plant talos_arm) on its scenario's steady orbit."""
+        started = time.perf_counter()
+        setup = arm.setup
+        plant = ArmTorquePlant(setup.scenario.params, setup.make_arm(), self.settings.plant_dt,
+                               arm.friction, arm.wrench_noise, arm.wrench_seed)
+        step = plant.reset(*setup.orbit_start(plant.arm))
+        self.get_logger().info(
+            f"talos_arm: scenario {setup.scenario.name}, grasp {setup.grasp}, pole "
+            f"{setup.pole_mass} kg; steady orbit computed in "
+            f"{time.perf_counter() - started:.2f} s")
+        return plant, step
 
     # ---- ticking ----------------------------------------------------------------------------
     def _start(self) -> None:
@@ -237,9 +349,12 @@ class SimNode(GraphNode):
         t_ns = self.k * self.settings.period_ns
         q, nu = self.q, self.nu
         rates = self.model.qdot(q, nu)
+        if self._pub_wrench is not None:
+            self._pub_wrench.publish(wrench_stamped(t_ns, self.plant.wrist_wrench))
         self._pub_pole.publish(joint_state(t_ns, self._pole_names, q[5:], nu[2:]))
         self._pub_contact.publish(joint_state(t_ns, CONTACT_COORDS, q[:5], rates[:5]))
         self._pub_pose.publish(pose_stamped(t_ns, *self.model.hoop_pose_world(q)))
+        self._pub_pole_pose.publish(pose_stamped(t_ns, *self.model.pole_pose_world(q)))
         if self.k % self.settings.marker_ticks == 0:
             self._pub_markers.publish(self._markers.update(q, t_ns))
         self._pub_clock.publish(Clock(clock=stamp(t_ns)))
@@ -254,6 +369,8 @@ class SimNode(GraphNode):
         """Apply u over [t_k, t_k+1]: the plant's state at t_k+1, or None if it left its
         domain (the run then ends)."""
         s = self.settings
+        if self._contact_lost_stops(self.k * s.control_period, u):
+            return None
         step = self.plant.advance(u, s.control_period)
         self.u = u
         self._plant_diagnostics = step.diagnostics
@@ -262,6 +379,23 @@ class SimNode(GraphNode):
             self._finish(f"plant: {step.violation} at t = {t + s.control_period:.3f} s")
             return None
         return step
+
+    def _contact_lost_stops(self, t: float, u: np.ndarray) -> bool:
+        """Check the model's contact force at t [s] under u (hoop_core.contact_monitor); a
+        new loss of contact is logged, and ends the run if on_contact_loss is `stop` (the
+        physics is the model: in the contact world the hoop really separates or slides and
+        the plant reports it). True if the run ends here."""
+        try:
+            event = self._contact.check(t, self.q, self.nu, u)
+        except (ValueError, np.linalg.LinAlgError):
+            return False  # no contact force: the plant's own check reports the state
+        if event is None:
+            return False
+        self.get_logger().warning(event.describe())
+        if self.settings.stop_on_contact_loss and self.settings.physics == "model":
+            self._finish(f"plant: {event.describe()}")
+            return True
+        return False
 
     def _publish_next(self, step: PlantStep) -> None:
         """Move on to tick k + 1 with the plant's state step and publish it."""
@@ -292,9 +426,10 @@ class SimNode(GraphNode):
         waited = self.steady_ns() - self._awaiting_since_ns
         if waited > self.settings.command_timeout * 1e9:
             self.fail(
-                f"lockstep: no {POLE_EFFORT_CMD} for t = "
+                f"lockstep: no {self._command_topic} for t = "
                 f"{self.k * self.settings.control_period:.3f} s within "
-                f"{self.settings.command_timeout:g} s ({self.count_publishers(POLE_EFFORT_CMD)} "
+                f"{self.settings.command_timeout:g} s "
+                f"({self.count_publishers(self._command_topic)} "
                 f"publishers on it: is {CONTROLLER_NODE} alive?)"
             )
 
@@ -302,19 +437,21 @@ class SimNode(GraphNode):
     def _on_command(self, msg: JointState) -> None:
         if self._started_ns is None or self.exit_code is not None:
             return
-        try:
-            (u,) = joint_arrays(msg, self._pole_names, ("effort",), POLE_EFFORT_CMD)
-        except MessageError as exc:
-            self.fail(str(exc))
-            return
-        t_ns = stamp_ns(msg.header.stamp)
         tick_ns = self.k * self.settings.period_ns
+        topic = self._command_topic
+        try:
+            (u,) = joint_arrays(msg, self._pole_names, ("effort",), topic)
+            # A command is for the current tick or an earlier one (late): later is refused.
+            t_ns = self.inputs.accept_stamp(topic, stamp_ns(msg.header.stamp),
+                                            now_ns=tick_ns, tolerance_ns=0)
+        except MessageError as exc:
+            self.drop(topic, exc)
+            return
         if self.settings.mode == "lockstep":
-            if t_ns < tick_ns:
-                self._stale_commands += 1
-            elif t_ns > tick_ns:
-                self.fail(f"lockstep: command for t = {t_ns * 1e-9:.3f} s while the plant is "
-                          f"at t = {tick_ns * 1e-9:.3f} s")
+            if t_ns < tick_ns:  # newer than the last command but off the tick grid
+                self.drop(topic, MessageError(
+                    f"{topic}: stamp {t_ns * 1e-9:.6f} s is not the plant's tick "
+                    f"({tick_ns * 1e-9:.6f} s)", "off_grid"))
             else:
                 self._command_waits.add(self.steady_ns() - self._awaiting_since_ns)
                 if self._final():
@@ -370,8 +507,11 @@ class SimNode(GraphNode):
     def diagnostic_status(self) -> tuple[bytes, str, dict[str, object]]:
         s = self.settings
         T = s.control_period
-        values: dict[str, object] = {"mode": s.mode, "plant": "ideal", "physics": s.physics,
-                                     "tick": self.k, "sim_time": self.k * T}
+        values: dict[str, object] = {
+            "mode": s.mode, "plant": "ideal" if s.arm is None else "talos_arm",
+            "physics": s.physics, "tick": self.k, "sim_time": self.k * T}
+        if s.arm is not None:
+            values.update(self._arm_values())
         now = self.steady_ns()
         if self._started_ns is not None:
             wall_ns, tick = self._window
@@ -385,8 +525,7 @@ class SimNode(GraphNode):
         values.update({f"plant_{k}": v for k, v in self._plant_diagnostics.items()})
         if s.mode == "lockstep":
             p50, p99 = self._command_waits.percentiles_ms((50, 99))
-            values.update(command_wait_ms_p50=p50, command_wait_ms_p99=p99,
-                          stale_commands=self._stale_commands)
+            values.update(command_wait_ms_p50=p50, command_wait_ms_p99=p99)
         else:
             p1, p50, p99 = self._jitter.percentiles_ms((1, 50, 99))
             values.update(
@@ -403,20 +542,32 @@ class SimNode(GraphNode):
             return OK, f"stopped: {self.stop_reason}", values
         if self._started_ns is None:
             return OK, "waiting for subscribers", values
-        margin_ok = values["contact_normal"] > 0.0 and values["theta_dot_margin"] > 0.0
+        margin_ok = (self._contact.normal > 0.0 and values["theta_dot_margin"] > 0.0
+                     and self._contact.friction_ratio <= s.friction_coefficient)
         return (OK if margin_ok else WARN), f"running, t = {self.k * T:.2f} s", values
 
-    def _contact_margin(self) -> dict[str, float]:
-        """Contact margin now: normal force [N] under the last command, and theta_dot
-        [rad/s] against sqrt(g0 / l_h) (paper (46))."""
-        q, nu = self.q, self.nu
-        try:
-            normal = self.model.contact_wrench(
-                q, nu, self.model.forward_dynamics(q, nu, self.u)).normal
-        except (ValueError, np.linalg.LinAlgError):
-            normal = math.nan
+    def _arm_values(self) -> dict[str, object]:
+        """plant talos_arm: the torque saturation the plant applied (counted per joint)
+        and the peak |tau| / limit commanded, the scenario and the F/T reading."""
+        plant = self.plant
+        values: dict[str, object] = {
+            "arm_scenario": self.settings.arm.setup.scenario.name,
+            "arm_saturated_steps": plant.saturated_steps, "arm_steps": plant.steps,
+            "arm_peak_effort_ratio": plant.peak_effort_ratio,
+            "wrist_force": float(np.linalg.norm(plant.wrist_wrench[:3]))}
+        for name, count in zip(plant.arm.joint_names, plant.saturated_joint_steps,
+                               strict=True):
+            values[f"arm_saturated_steps {name}"] = int(count)
+        return values
+
+    def _contact_margin(self) -> dict[str, object]:
+        """Contact margin: the model's normal force [N] and friction ratio at the last
+        control instant, the contact-loss events so far, and theta_dot [rad/s] against
+        sqrt(g0 / l_h) (paper (46))."""
         floor = self.model.params.min_contact_theta_dot
-        return {"contact_normal": normal, "theta_dot": self._theta_dot,
+        return {"contact_normal": self._contact.normal,
+                "contact_friction_ratio": self._contact.friction_ratio,
+                **self._contact.summary(), "theta_dot": self._theta_dot,
                 "theta_dot_min": self._theta_dot_min, "theta_dot_contact_min": floor,
                 "theta_dot_margin": self._theta_dot - floor}
 

@@ -34,7 +34,7 @@ from hoop_control.testing import (
 )
 from hoop_core import HoopPoleModel, Params
 from hoop_core.params import CONTACT_COORDS
-from hoop_core.plant import ModelPlant
+from hoop_core.plant import PLANT_DT, ModelPlant
 from hoop_core.scenario import initial_state
 
 T_NS = 5_000_000
@@ -95,7 +95,7 @@ def test_first_state_then_one_tick_per_command_then_timeout(sim):
     assert len(peer.received(POLE_JOINT_STATES)) == 1, "advanced without a command"
 
     # One tick per command, exactly the plant of hoop_core.
-    plant = ModelPlant(model, 1e-3)
+    plant = ModelPlant(model, PLANT_DT)  # hoop_sim's default plant_dt
     plant.reset(q, nu)
     for k in range(3):
         u = np.array([10.0, -5.0, 1.0, 0.5]) * (k + 1)

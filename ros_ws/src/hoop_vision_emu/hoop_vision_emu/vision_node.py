@@ -1,54 +1,126 @@
-"""``hoop_vision_emu``: emulated hoop measurements at the vision rate (50 Hz).
+"""``hoop_vision_emu``: the emulated 50 Hz camera and its pose estimator (issue #6).
 
-For now (the camera model is a later issue) it republishes /hoop/pose_truth at the vision
-instants (stamps on the vision_period grid) as /hoop/pose_estimate, stamped with the
-exposure time (the truth stamp), with a fixed diagonal covariance (position_stddev^2,
-orientation_stddev^2; rotation about the world axes). With `noise` on, it adds Gaussian
-errors of those standard deviations, drawn from a generator seeded by `seed` (the same
-seed gives the same frames). Message-driven in both clock modes.
+At every vision instant (truth stamps on the vision_period grid) it emulates the camera
+frame of the true hoop pose (/hoop/pose_truth) with the pole (/pole/pose_truth) hiding
+what is behind it: hoop_core.vision.sensor.CameraPoseSensor projects the fiducials
+(pinhole camera, points behind the camera, out of the image or behind the pole
+dropped), adds seeded pixel noise, loses frames at drop_rate, and runs PnP warm-started
+from the previous frame. It publishes /hoop/pose_estimate stamped with the exposure:
+the PnP pose with its covariance (ROS PoseWithCovariance order, world axes), or, for a
+dropped frame or a failed PnP, the "no estimate" message (covariance[0] = -1,
+covariance[1] the reason code; hoop_control.msg_conv.no_estimate), so that every
+exposure is announced and a lockstep consumer never waits forever.
+
+Latency: a frame goes out when sim time reaches exposure + vision_latency, i.e. on the
+first truth state at or after it (message-driven, so lockstep stays deterministic; in
+realtime the same). The random stream depends only on the seed and the exposures: the
+same seed gives the same frames, and the offline loop (hoop_core.estimation.
+loop_estimators.CameraLoopEstimator) draws the same numbers. Frames exposed less than
+the latency before the end of the run are never published.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.parameter import Parameter
-from scipy.spatial.transform import Rotation
 
 from hoop_control.msg_conv import (
     HOOP_POSE_ESTIMATE,
     HOOP_POSE_TRUTH,
+    POLE_POSE_TRUTH,
     MessageError,
-    fill_pose,
+    no_estimate,
     period_ns,
     pose_arrays,
+    pose_with_covariance,
     stamp_ns,
 )
 from hoop_control.node_support import (
+    ARM_SCENARIO_SPEC,
     ERROR,
     OK,
+    PLANT_SPEC,
+    VISION_LATENCY_SPEC,
     VISION_PERIOD_SPEC,
+    WARN,
     GraphNode,
+    ParameterError,
     ParamSpec,
+    hoop_params,
     run_node,
 )
+from hoop_core.params import Params
+from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor, PoseFrame
 
 NODE_NAME = "hoop_vision_emu"
+_D = Parameter.Type.DOUBLE
+_I = Parameter.Type.INTEGER
 
+MARKER_OFFSET_SPEC = ParamSpec(
+    "marker_offset", _D, "distinct marker's offset out of the ring plane along the hoop axis "
+    "z_h (non-zero)", "m", -0.5, 0.5)
 SPECS = (
+    PLANT_SPEC,  # the hoop's size: Table I's, or the arm scenario's
+    ARM_SCENARIO_SPEC,
     VISION_PERIOD_SPEC,
-    ParamSpec("position_stddev", Parameter.Type.DOUBLE,
-              "standard deviation of the hoop centre measurement", "m", 0.0, 1.0),
-    ParamSpec("orientation_stddev", Parameter.Type.DOUBLE,
-              "standard deviation of the hoop orientation measurement", "rad", 0.0, 3.14),
-    ParamSpec("noise", Parameter.Type.BOOL,
-              "add Gaussian measurement errors (else the truth, with the covariance)"),
-    ParamSpec("seed", Parameter.Type.INTEGER, "seed of the measurement noise", "",
-              0, 2**31 - 1),
+    VISION_LATENCY_SPEC,
+    ParamSpec("pixel_noise", _D, "standard deviation of the pixel noise, per image axis",
+              "px", 0.0, 100.0),
+    ParamSpec("drop_rate", _D, "probability that a frame is lost", "", 0.0, 1.0),
+    ParamSpec("seed", _I, "seed of the camera's pixel noise and frame drops", "", 0, 2**31 - 1),
+    ParamSpec("fiducials", _I, "fiducial points on the ring (plus one distinct marker)", "",
+              4, 256),
+    MARKER_OFFSET_SPEC,
+    ParamSpec("camera_width", _I, "image width", "px", 16, 100000),
+    ParamSpec("camera_height", _I, "image height", "px", 16, 100000),
+    ParamSpec("camera_hfov", _D, "horizontal field of view", "deg", 1.0, 179.0),
+    *(ParamSpec(f"camera_{axis}", _D, f"camera optical centre, world {axis}", "m", -100.0,
+                100.0) for axis in "xyz"),
+    *(ParamSpec(f"camera_target_{axis}", _D, f"point the camera looks at, world {axis}", "m",
+                -100.0, 100.0) for axis in "xyz"),
 )
+
+
+@dataclass(frozen=True)
+class VisionSettings:
+    """The checked parameters of hoop_vision_emu (ROS-free: the launcher checks with it
+    too): the frame period [ns], the latency [ns], the camera and the hoop-pole
+    parameters (Table I, or the arm scenario's with plant talos_arm)."""
+
+    frame_ns: int
+    latency_ns: int
+    camera: CameraConfig
+    params: Params
+
+    @classmethod
+    def from_params(cls, values: dict) -> VisionSettings:
+        """Settings from checked parameter values; raises ParameterError (ValueError)."""
+        try:
+            frame_ns = period_ns(values["vision_period"], "vision_period")
+        except ValueError as exc:
+            raise VISION_PERIOD_SPEC.error(str(exc)) from None
+        if values["marker_offset"] == 0.0:
+            raise MARKER_OFFSET_SPEC.error("0 puts the marker in the ring plane")
+        camera = CameraConfig(
+            width=values["camera_width"], height=values["camera_height"],
+            hfov=values["camera_hfov"],
+            position=tuple(values[f"camera_{a}"] for a in "xyz"),
+            target=tuple(values[f"camera_target_{a}"] for a in "xyz"),
+            fiducials=values["fiducials"], marker_offset=values["marker_offset"],
+            pixel_noise=values["pixel_noise"], drop_rate=values["drop_rate"],
+            latency=values["vision_latency"])
+        params = hoop_params(values)
+        try:
+            camera.emulator(params)
+        except ValueError as exc:  # e.g. looking straight down, or at its own position
+            raise ParameterError(f"camera parameters: {exc}") from None
+        return cls(frame_ns, round(values["vision_latency"] * 1e9), camera, params)
 
 
 class VisionNode(GraphNode):
@@ -56,61 +128,93 @@ class VisionNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS)
-        p = self.params
-        try:
-            self._frame_ns = period_ns(p["vision_period"], "vision_period")
-        except ValueError as exc:
-            raise VISION_PERIOD_SPEC.error(str(exc)) from None
-        self._sigma_p, self._sigma_o = p["position_stddev"], p["orientation_stddev"]
-        self._covariance = np.diag([self._sigma_p**2] * 3 + [self._sigma_o**2] * 3).reshape(36)
-        self._noise = p["noise"]
-        self._rng = np.random.default_rng(p["seed"])
+        s = VisionSettings.from_params(self.params)
+        self._frame_ns, self._latency_ns = s.frame_ns, s.latency_ns
+        self.sensor = CameraPoseSensor(s.camera.emulator(s.params),
+                                       np.random.default_rng(self.params["seed"]))
         self._pub = self.graph_publisher(PoseWithCovarianceStamped, HOOP_POSE_ESTIMATE)
-        self._frames = 0
-        self._window_frames = 0
-        self._window_ns = self.steady_ns()
-        self._last_frame_ns: int | None = None
-        self.start_when_subscribed(
-            lambda: self.graph_subscription(PoseStamped, HOOP_POSE_TRUTH, self._on_truth)
-        )
+        # Truth poses by stamp until both of a tick are in; frames waiting for their time.
+        self._hoop: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._pole: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._pending: list[tuple[int, PoseFrame]] = []
+        self._published = 0
+        self._window = (self.steady_ns(), 0, 0, 0)  # wall ns, published, dropped, failures
+        self._visible: list[int] = []
+        self._pnp_ns: list[int] = []
+        self._last_exposure_ns: int | None = None
+        self.start_when_subscribed(self._subscribe)
 
-    def _on_truth(self, msg: PoseStamped) -> None:
-        t_ns = stamp_ns(msg.header.stamp)
-        if t_ns % self._frame_ns:
-            return  # between two exposures
-        out = PoseWithCovarianceStamped()
-        out.header = msg.header
-        if self._noise:
-            try:
-                R, p = pose_arrays(msg.pose)
-            except MessageError as exc:
-                self.fail(f"{HOOP_POSE_TRUTH}: {exc}")
-                return
-            dp = self._rng.normal(0.0, self._sigma_p, 3)
-            dR = Rotation.from_rotvec(self._rng.normal(0.0, self._sigma_o, 3)).as_matrix()
-            fill_pose(out.pose.pose, dR @ R, p + dp)
-        else:
-            out.pose.pose = msg.pose
-        out.pose.covariance = self._covariance.tolist()
-        self._pub.publish(out)
-        self._frames += 1
-        self._window_frames += 1
-        self._last_frame_ns = t_ns
+    def _subscribe(self) -> None:
+        self.graph_subscription(PoseStamped, HOOP_POSE_TRUTH,
+                                lambda msg: self._on_truth(msg, HOOP_POSE_TRUTH, self._hoop))
+        self.graph_subscription(PoseStamped, POLE_POSE_TRUTH,
+                                lambda msg: self._on_truth(msg, POLE_POSE_TRUTH, self._pole))
+
+    def _on_truth(self, msg: PoseStamped, topic: str,
+                  store: dict[int, tuple[np.ndarray, np.ndarray]]) -> None:
+        if self.exit_code is not None:
+            return
+        try:
+            pose = pose_arrays(msg.pose)
+            t_ns = self.inputs.accept_stamp(topic, stamp_ns(msg.header.stamp),
+                                            now_ns=self.clock_ns())
+        except MessageError as exc:
+            self.drop(topic, exc)
+            return
+        store[t_ns] = pose
+        if t_ns in self._hoop and t_ns in self._pole:
+            self._tick(t_ns)
+
+    def _tick(self, t_ns: int) -> None:
+        """Both truth poses of t_ns are in: expose if it is a vision instant, then publish
+        the frames whose time has come."""
+        hoop, pole = self._hoop.pop(t_ns), self._pole.pop(t_ns)
+        for store in (self._hoop, self._pole):  # a tick never completed is not waited for
+            for stale in [s for s in store if s < t_ns]:
+                del store[stale]
+        if t_ns % self._frame_ns == 0:
+            started = time.perf_counter_ns()
+            frame = self.sensor.frame(*hoop, *pole, t_ns * 1e-9)
+            self._pnp_ns.append(time.perf_counter_ns() - started)
+            if frame.visible:
+                self._visible.append(frame.visible)
+            self._pending.append((t_ns, frame))
+            self._last_exposure_ns = t_ns
+        while self._pending and self._pending[0][0] + self._latency_ns <= t_ns:
+            exposure_ns, frame = self._pending.pop(0)
+            self._pub.publish(
+                pose_with_covariance(exposure_ns, frame.R_wh, frame.o_h, frame.covariance)
+                if frame.ok else no_estimate(exposure_ns, frame.status))
+            self._published += 1
 
     def diagnostic_status(self) -> tuple[bytes, str, dict[str, object]]:
+        s = self.sensor
         now = self.steady_ns()
-        window_s = (now - self._window_ns) * 1e-9
+        wall_ns, published, dropped, failures = self._window
+        window_s = (now - wall_ns) * 1e-9
         values: dict[str, object] = {
-            "frames": self._frames,
-            "frame_rate_hz": self._window_frames / window_s if window_s > 0 else 0.0,
-            "noise": self._noise,
-            "last_exposure_time": -1.0 if self._last_frame_ns is None
-            else self._last_frame_ns * 1e-9,
+            "frames": s.frames, "published": self._published, "pending": len(self._pending),
+            "dropped": s.dropped, "pnp_failures": s.pnp_failures,
+            "frame_rate_hz": (self._published - published) / window_s if window_s > 0 else 0.0,
+            "pixel_noise": s.emulator.pixel_noise, "drop_rate": s.emulator.drop_probability,
+            "latency": self._latency_ns * 1e-9,
+            "last_exposure_time": -1.0 if self._last_exposure_ns is None
+            else self._last_exposure_ns * 1e-9,
         }
-        self._window_ns, self._window_frames = now, 0
+        if self._visible:
+            values.update(visible_min=min(self._visible),
+                          visible_mean=float(np.mean(self._visible)))
+        if self._pnp_ns:
+            values["frame_time_ms_mean"] = float(np.mean(self._pnp_ns)) * 1e-6
+        self._visible, self._pnp_ns = [], []
+        self._window = (now, self._published, s.dropped, s.pnp_failures)
         if self.exit_code not in (None, 0):
             return ERROR, self.error_message, values
-        return OK, "publishing" if self._frames else "waiting for poses", values
+        if not s.frames:
+            return OK, "waiting for poses", values
+        if s.pnp_failures > failures:
+            return WARN, f"PnP failed on {s.pnp_failures - failures} frames lately", values
+        return OK, "publishing", values
 
 
 def main(argv: Sequence[str] | None = None) -> int:

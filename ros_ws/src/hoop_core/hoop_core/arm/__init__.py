@@ -7,7 +7,11 @@
   measured hoop wrench as the apparent body of Table I would.
 - `feasibility`: inverse kinematics and inverse dynamics of the arm along the ideal
   plant's steady wobble, for the arm scenarios.
-- `plant`: the coupled arm + pole + hoop model (`ArmCarrier` for `HoopPoleModel`) and the
-  arm plant of the offline loop (`ArmPlant`, driven through inertia shaping).
+- `plant`: the coupled arm + pole + hoop model (`ArmCarrier` for `HoopPoleModel`), the
+  torque-driven arm plant (`ArmTorquePlant`, hoop_sim's) and the arm plant of the
+  offline loop (`ArmPlant`, the inertia shaping driving an `ArmTorquePlant`).
 - `closed_loop`: the paper's controller on the arm plant (`run_arm_closed_loop`).
+- `arm_mode`: what the graph's nodes share (`ArmSetup`) and hoop_control's arm part
+  (`ArmModeController`: pole state by forward kinematics, shaping torques, events).
+- `figures`: the arm's joint figure of a run.
 """

@@ -3,7 +3,8 @@ on TALOS's arm carrying the pole and the hoop.
 
 Per 200 Hz tick (`hoop_core.closed_loop.run_closed_loop` with an `ArmPlant`): the pole
 state by forward kinematics of the measured joints, the hoop estimate as on the ideal
-plant (the true hoop state sampled at 50 Hz, propagated in between); the paper's
+plant (`hoop_core.estimation.loop_estimators`: the true hoop state sampled at 50 Hz,
+propagated in between, or the camera chain of the graph); the paper's
 controller (`HoopController` on the xy_rxry model with Table I's apparent 10 kg pole and
 the scenario's hoop, spin and rate) computes u; the inertia-shaping controller turns u
 and the wrist F/T reading into joint torques, saturated at the effort limits (counted);
@@ -21,36 +22,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.feasibility import (
-    ARM_SCENARIOS,
     DEFAULT_ARM_SCENARIO,
     DEFAULT_GRASP,
-    ArmMotion,
     ArmScenario,
     Feasibility,
-    feasibility,
     steady_orbit_state,
 )
-from hoop_core.arm.inertia_shaping import ApparentBody, InertiaShapingController
 from hoop_core.arm.plant import ArmLog, ArmPlant
-from hoop_core.arm.talos import PoleMount, TalosArm, grasp_offset
+from hoop_core.arm.talos import TalosArm
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.controller import HoopController
+from hoop_core.estimation.camera_estimator import handover_prior
+from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
 from hoop_core.report.metrics import summarize
+from hoop_core.vision.sensor import CameraConfig
 
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
                    pole_mass: float = 0.5) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
-    contact at the scenario's z_od; shaping with lookahead half a control period) and
-    the scenario's controller on its xy_rxry model."""
-    offset = grasp_offset(grasp, z_contact=scenario.z_od)
-    arm = TalosArm(PoleMount(mass=pole_mass, com_above_grasp=offset))
-    params = scenario.params
-    shaping = InertiaShapingController(arm, ApparentBody.from_params(params),
-                                       lookahead=0.5 * scenario.control_period)
-    plant = ArmPlant(params, shaping, dt=scenario.timing.plant_dt)
+    contact at the scenario's z_od; shaping with lookahead half a control period:
+    `ArmSetup`) and the scenario's controller on its xy_rxry model."""
+    setup = ArmSetup(scenario, grasp, pole_mass)
+    plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()),
+                     dt=scenario.timing.plant_dt)
     return plant, HoopController(plant.model, scenario.controller_config())
 
 
@@ -83,13 +81,15 @@ class ArmLoopRun:
         """Simulated time per wall-clock time."""
         return float(self.run.t[-1]) / self.wall_time if self.wall_time > 0.0 else math.nan
 
-    def summary(self) -> dict[str, float | str | None]:
+    def summary(self, realtime_factor: float | None = None) -> dict[str, float | str | None]:
         """The hoop objectives and pole motion of `hoop_core.report.metrics.summarize`, on
         the model's pole coordinates, plus the arm's residuals (max |z| [m], |alpha3|
-        [rad]) and the least contact normal force [N] of the coupled plant."""
+        [rad]) and the least contact normal force [N] of the coupled plant.
+        realtime_factor: the run's (default: from its wall time)."""
         scenario = self.scenario
         summary = summarize(self.run, scenario.params, "xy_rxry", scenario.gamma_dot_d,
-                            scenario.z_od, self.realtime_factor)
+                            scenario.z_od, self.realtime_factor if realtime_factor is None
+                            else realtime_factor)
         extra = self.run.extra
         summary["residual_z_abs_max"] = float(np.abs(extra["arm_residual_z"]).max())
         summary["residual_alpha3_abs_max"] = float(np.abs(extra["arm_residual_alpha3"]).max())
@@ -98,41 +98,72 @@ class ArmLoopRun:
 
     def usage(self) -> Feasibility:
         """Peak |qdot| / limit and |tau| / limit per joint, least margins to the position
-        limits and the manipulability range at the control instants (`feasibility`; the
-        torque is the applied, saturated one, its demand before saturation is in the log;
-        qdd by finite differences)."""
-        log = self.log
-        if log.tau.shape[0] < 2:
-            raise ValueError("the run is too short for joint figures (fewer than 2 periods)")
-        starts = slice(0, -1)  # the instants each torque was applied from
-        motion = ArmMotion(t=log.t[starts], q=log.q[starts], qdot=log.v[starts],
-                           qdd=np.gradient(log.v[starts], log.t[starts], axis=0),
-                           tau=log.tau, manipulability=self.manipulability()[starts],
-                           ik_error=np.zeros(log.tau.shape[0]))
-        return feasibility(self.arm, motion)
+        limits and the manipulability range at the control instants (`ArmLog.usage`)."""
+        return self.log.usage(self.arm)
 
     def manipulability(self) -> np.ndarray:
         """Yoshikawa's manipulability of the pole frame at every logged instant."""
-        return np.array([self.arm.manipulability(q) for q in self.log.q])
+        return self.log.manipulability(self.arm)
+
+    def arm_figures(self) -> dict[str, object]:
+        """The arm's figures of the run, for a summary (JSON-ready): per joint the peak
+        |tau| / limit (applied and demanded), |qdot| / limit, the least margin to a
+        position limit [rad] and the saturated periods; the manipulability range and
+        nominal; the saturation counts and report."""
+        usage, log, arm = self.usage(), self.log, self.arm
+        demand = np.abs(log.tau_command).max(axis=0) / arm.effort_limit
+        low, high = usage.manipulability_range
+        return {
+            "joints": {name: {"effort_ratio": float(usage.effort_ratio[j]),
+                              "effort_demand_ratio": float(demand[j]),
+                              "velocity_ratio": float(usage.velocity_ratio[j]),
+                              "limit_margin": float(usage.limit_margin[j]),
+                              "saturated_periods": int(self.saturated_joint_steps[j])}
+                       for j, name in enumerate(arm.joint_names)},
+            "peak_effort_ratio": usage.peak_effort_ratio,
+            "peak_velocity_ratio": usage.peak_velocity_ratio,
+            "least_limit_margin": float(usage.limit_margin.min()),
+            "binding": dict(zip(("velocity", "effort"), usage.binding(), strict=True)),
+            "manipulability_min": low, "manipulability_max": high,
+            "manipulability_nominal": usage.manipulability_nominal,
+            "periods": int(log.tau.shape[0]),
+            "saturated_periods": self.saturated_steps,
+            "saturation": self.saturation,
+        }
 
 
 def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         duration: float = 20.0,
                         start: tuple[np.ndarray, np.ndarray] | None = None,
                         grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
-                        progress: Callable[[float], None] | None = None) -> ArmLoopRun:
+                        progress: Callable[[float], None] | None = None,
+                        estimator: str = "truth_samples", camera: CameraConfig | None = None,
+                        seed: int = 0, handover: bool = True) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
-    xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`)."""
+    xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
+    estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
+    seed: the camera's settings and seed (the graph's `hoop_vision_emu` parameters);
+    handover: the camera estimator starts from the start's hoop state
+    (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
+    before t = 0; without it the arm is held at u = 0 until two frames are in, which
+    throws it off its orbit, docs/arm.md)."""
     if isinstance(scenario, str):
-        try:
-            scenario = ARM_SCENARIOS[scenario]
-        except KeyError:
-            raise ValueError(f"unknown arm scenario {scenario!r}; expected one of "
-                             f"{sorted(ARM_SCENARIOS)}") from None
+        scenario = ArmSetup.named(scenario, grasp, pole_mass).scenario
     plant, controller = build_arm_loop(scenario, grasp, pole_mass)
     q0, nu0 = start if start is not None else steady_orbit_state(scenario)
-    run = run_closed_loop(plant, controller, q0, nu0, duration, scenario.timing, progress,
-                          record_contact=False)
+    timing = scenario.timing
+    prior = handover_prior(q0[:5], nu0[:2]) if handover else None
+
+    def true_poses() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The coupled plant's hoop and pole poses now (hoop_sim's /hoop/pose_truth and
+        /pole/pose_truth): with the pole's residual z and alpha3."""
+        q = plant.state[0]
+        return (*plant.coupled.hoop_pose_world(q), *plant.coupled.pole_pose_world(q))
+
+    hoop = make_loop_estimator(estimator, plant.model, timing.control_period,
+                               timing.ticks_per_frame, camera, seed, prior, true_poses)
+    run = run_closed_loop(plant, controller, q0, nu0, duration, timing, progress,
+                          record_contact=False, estimator=hoop)
     shaping = plant.shaping
     return ArmLoopRun(run=run, log=plant.log(), arm=plant.arm, scenario=scenario,
                       saturated_steps=shaping.saturated_steps,

@@ -60,8 +60,8 @@ def backstepping_law(
     q_c: np.ndarray, nu_h: np.ndarray, gains: BacksteppingGains, l_h: float
 ) -> BacksteppingOutput:
     """v_p for the hoop state (q_c, nu_h = [gamma_dot, psi_dot]); l_h the hoop radius [m]."""
-    psi, z_o, phi = q_c[1], q_c[2], q_c[4]
-    gamma_dot, psi_dot = nu_h[0], nu_h[1]
+    _, psi, z_o, _, phi = q_c.tolist()  # Python floats: faster scalar arithmetic
+    gamma_dot, psi_dot = nu_h.tolist()
     sphi, cphi, spsi, cpsi = math.sin(phi), math.cos(phi), math.sin(psi), math.cos(psi)
     if not (abs(phi) < 0.5 * math.pi and abs(psi) < 0.5 * math.pi):
         raise HoopControlDomainError(

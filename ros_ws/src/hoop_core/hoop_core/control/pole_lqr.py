@@ -100,4 +100,4 @@ class PoleStabilizer:
 
     def u_q(self, x: np.ndarray, t: float, theta: float) -> np.ndarray:
         """u_q = -K(phase) x (44)."""
-        return -self.gain(self.phase(t, theta)) @ x
+        return -self.gain(self.phase(t, theta)).dot(x)

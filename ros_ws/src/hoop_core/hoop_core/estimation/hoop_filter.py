@@ -3,10 +3,13 @@
 State x = [gamma, psi, z_o, theta, phi, gamma_dot, psi_dot] [rad, rad, m, rad, rad, rad/s,
 rad/s] (q_c then nu_h, SPEC §1 order), gamma and theta unwrapped (continuous).
 
-Process model (the interim estimator's, `HoopStatePropagator`): over a control period the
-commanded hoop acceleration qh_dd = v_p is held, (z_o, theta, phi) follow the rolling
-constraints (3)-(5); the mean is integrated by RK4. The true hoop acceleration differs
-from v_p (zero-order hold of u within the period, estimation errors in the loop): white
+Process model (the interim estimator's, `HoopStatePropagator`): over a control period a
+hoop acceleration qh_dd = v_p is held, (z_o, theta, phi) follow the rolling
+constraints (3)-(5); the mean is integrated by RK4. v_p is the commanded one, or a
+function of the period's starting state (`HoopAcceleration`: e.g. the model's hoop
+acceleration under the applied input, evaluated again whenever a late measurement
+changes that state). The true hoop acceleration differs from it (zero-order hold of u
+within the period, estimation errors in the loop): white
 noise of spectral density accel_noise_density^2 on (gamma_dd, psi_dd) covers it, and
 coordinate_noise_density^2 on the five coordinate rates any other model error. The
 covariance follows the linearization A = d f / d x: F = I + A dt + (A dt)^2 / 2 and
@@ -14,6 +17,8 @@ Q = Qc dt + (A Qc + Qc A^T) dt^2 / 2 + A Qc A^T dt^3 / 3.
 
 Measurement: q_c (from the inverse kinematics of a measured pose) with its covariance
 R, stamped by the exposure time; innovations of the angles are wrapped to [-pi, pi).
+The first measurement initializes the estimate (the rates from the prior
+initial_nu_h +- initial_nu_h_std), unless `initialize` gave it a prior state first.
 A measurement arrives late (latency ~10 ms): the filter keeps the states, covariances
 and inputs of the last `history` seconds, applies the update at the exposure time
 (splitting the control period that contains it) and re-propagates to the present.
@@ -22,6 +27,7 @@ and inputs of the last `history` seconds, applies the update at the exposure tim
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +40,8 @@ from hoop_core.params import Params
 
 _STAMP_EPS = 1e-9  # [s]: stamps closer than this are the same instant
 _ANGLES = list(ANGLE_INDICES)
+# The mean hoop acceleration [rad/s^2] (2,) over a period of dt [s] from the state x (7,).
+HoopAcceleration = Callable[[np.ndarray, float], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -84,7 +92,7 @@ class _Node:
     t: float
     x: np.ndarray | None
     P: np.ndarray | None
-    v_p: np.ndarray | None = None
+    v_p: np.ndarray | HoopAcceleration | None = None
     dt: float | None = None
 
 
@@ -179,7 +187,10 @@ class HoopFilter:
         """The estimate dt [s] after `node` under its input (None before initialization)."""
         if node.x is None:
             return None, None
-        return self._step(node.x, node.P, node.v_p, dt)
+        v_p = node.v_p
+        if callable(v_p):
+            v_p = check_vector(v_p(node.x, dt), 2, "hoop acceleration")
+        return self._step(node.x, node.P, v_p, dt)
 
     def _repropagate(self, start: int) -> None:
         """Recompute the estimates after node `start` from its (new) estimate."""
@@ -188,9 +199,34 @@ class HoopFilter:
             self._nodes[i + 1].x, self._nodes[i + 1].P = self._propagate(node, node.dt)
 
     # ---- inputs --------------------------------------------------------------------
-    def predict(self, t: float, dt: float, v_p: np.ndarray) -> None:
-        """Propagate from the filter time t [s] to t + dt [s] under the commanded hoop
-        acceleration v_p = qh_dd [rad/s^2] (2,), held over the period.
+    def initialize(self, t: float, x: np.ndarray, P: np.ndarray) -> None:
+        """A prior estimate x (7,) of covariance P (7, 7) at time t [s], before any
+        measurement (e.g. handed over by an estimator that ran before): it counts as
+        fused at t (age, stale). ValueError on bad inputs, once a measurement was fused,
+        or at another time than the filter's."""
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        x = check_vector(x, 7, "x").copy()
+        P = np.asarray(P, dtype=float)
+        if P.shape != (7, 7) or not np.isfinite(P).all() or not np.allclose(P, P.T):
+            raise ValueError(f"P must be a finite symmetric (7, 7) array, got shape {P.shape}")
+        try:
+            np.linalg.cholesky(P)
+        except np.linalg.LinAlgError:
+            raise ValueError("P is not positive definite") from None
+        if self._last_stamp is not None or self.initialized:
+            raise ValueError("initialize: the filter already has an estimate")
+        if self._nodes and abs(self._nodes[-1].t - t) > _STAMP_EPS:
+            raise ValueError(f"initialize at t = {t:.6f} s but the filter is at "
+                             f"{self._nodes[-1].t:.6f} s")
+        self._nodes = [_Node(t, x, P.copy())]
+        self._last_accepted = t
+
+    def predict(self, t: float, dt: float, v_p: np.ndarray | HoopAcceleration) -> None:
+        """Propagate from the filter time t [s] to t + dt [s] under the hoop acceleration
+        v_p = qh_dd [rad/s^2] (2,) held over the period: the commanded one, or a
+        `HoopAcceleration` of the period's starting state (evaluated at every
+        propagation of the period; a split period gives each part its own dt).
 
         Calls must chain: t is the time reached by the previous call (any t for the
         first). ValueError on non-finite or mis-sized inputs, dt <= 0, or a broken chain.
@@ -199,7 +235,8 @@ class HoopFilter:
             raise ValueError(f"t must be finite, got {t}")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be positive, got {dt}")
-        v_p = check_vector(v_p, 2, "v_p").copy()
+        if not callable(v_p):
+            v_p = check_vector(v_p, 2, "v_p").copy()
         if not self._nodes:
             self._nodes.append(_Node(t, None, None))
         head = self._nodes[-1]

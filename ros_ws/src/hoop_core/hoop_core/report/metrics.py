@@ -7,6 +7,7 @@ Inputs are the sampled true state of a `Trajectory` (t [s], q, nu in SPEC §1 or
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -53,7 +54,9 @@ def _amplitude(values: np.ndarray) -> float:
 
 def _drift_rate(t: np.ndarray, xy: np.ndarray, period: float, start: float) -> float:
     """Slope [m/s] of a least-squares line through the period-averaged horizontal
-    distance of the pole from its start, over t >= start."""
+    distance of the pole from its start, over t >= start (nan if too short)."""
+    if t.size == 0:
+        return math.nan
     origin = xy[0]
     mask = t >= start - 1e-9
     tt, pts = t[mask], xy[mask]
@@ -78,7 +81,8 @@ def summarize(
     z_od: float,
     realtime_factor: float,
 ) -> dict[str, float | str | None]:
-    """The summary metrics (see README / docs for their definitions)."""
+    """The summary metrics (see README / docs for their definitions); NaN where the run
+    has no samples to compute them from (a run interrupted before its first tick)."""
     t, q, nu = run.t, run.q, run.nu
     end = float(t[-1]) if t.size else 0.0
     tail = _window(t, end - TAIL_ERRORS, end)
@@ -112,8 +116,10 @@ def summarize(
         "phi_abs_max": tail_max(q[:, 4]),
         "theta_dot_min": float(theta_dots.min()) if t.size else math.nan,
         "theta_dot_contact_min": params.min_contact_theta_dot,
-        "pole_xy_abs_max": float(np.abs(q[:, xy_cols]).max()) if xy_cols else None,
-        "pole_alpha_abs_max": float(np.abs(q[:, alpha_cols]).max()) if alpha_cols else None,
+        "pole_xy_abs_max": (float(np.abs(q[:, xy_cols]).max()) if t.size else math.nan)
+        if xy_cols else None,
+        "pole_alpha_abs_max": (float(np.abs(q[:, alpha_cols]).max()) if t.size else math.nan)
+        if alpha_cols else None,
         "pole_drift_rate": (
             _drift_rate(t, q[:, xy_cols], period, end - TAIL_ERRORS) if len(xy_cols) == 2
             else None
@@ -140,3 +146,20 @@ def summarize(
     if run.u.size:
         summary["u_abs_max"] = [float(v) for v in np.abs(run.u).max(axis=0)]
     return summary
+
+
+def estimation_rms(t: np.ndarray, errors: np.ndarray, names: Sequence[str],
+                   tail: float = TAIL_ERRORS) -> dict[str, float]:
+    """RMS of estimation errors (N, len(names)) sampled at t (N,) [s], per column: over
+    all rows (`<name>_rms`) and over the last `tail` seconds (`<name>_tail_rms`, the
+    window of the convergence metrics); rows with a NaN (no estimate) are left out."""
+    errors = np.asarray(errors, dtype=float).reshape(len(t), len(names))
+    valid = np.isfinite(errors).all(axis=1)
+    end = float(t[-1]) if len(t) else 0.0
+    out: dict[str, float] = {}
+    for suffix, rows in (("rms", valid), ("tail_rms", valid & _window(t, end - tail, end))):
+        for i, name in enumerate(names):
+            values = errors[rows, i]
+            out[f"{name}_{suffix}"] = (float(np.sqrt(np.mean(values**2))) if values.size
+                                       else math.nan)
+    return out

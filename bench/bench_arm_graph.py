@@ -1,0 +1,172 @@
+"""Benchmark of the ROS graph on TALOS's arm (plant talos_arm, issue #5): the default arm
+scenario run by hoop-launch, and the per-tick cost of the arm's parts.
+
+  * core timings (this process, median over batches; noisy on a shared machine): the
+    inertia-shaping step (`InertiaShapingController.step`, goal <= 100 us), hoop_control's
+    whole arm part per tick (`ArmModeController.pole_state` + `torques`: forward
+    kinematics, limits, manipulability, shaping), and hoop_sim's arm plant per 5 ms
+    period (`ArmTorquePlant.advance`: 5 RK4 steps of the coupled model and the F/T
+    reading), along the states of an offline run of the scenario;
+  * the lockstep graph (`hoop-launch --plant talos_arm --estimator truth_samples`, the
+    offline loop's estimator) over --duration of sim time (default 25 s): hoop_sim's
+    real-time factor while ticking (goal >= 1), the hoop objectives of summary.json, per
+    joint the peak |tau| / limit, |qdot| / limit and the least margin to a position limit,
+    the saturation counts, the manipulability range, and the start-up (the steady orbit
+    computed by hoop_sim) from hoop_sim's log;
+  * optionally (--realtime-duration S > 0) the same graph paced at 1x: held ticks (the
+    plant integrated without a fresh command) and late commands.
+
+Run: .venv/bin/python bench/bench_arm_graph.py [--duration 25] [--realtime-duration 0]
+     [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
+from hoop_core.arm.closed_loop import run_arm_closed_loop
+from hoop_core.arm.feasibility import DEFAULT_ARM_SCENARIO
+from hoop_core.arm.plant import ArmTorquePlant
+
+RTF_GOAL = 1.0
+SHAPING_GOAL_US = 100.0
+SUMMARY_KEYS = ("gamma_dot_err_max", "z_o_err_max", "psi_abs_max", "phi_abs_max",
+                "theta_dot_min", "contact_normal_min", "pole_xy_abs_max", "pole_alpha_abs_max",
+                "pole_amplitude_growth", "pole_drift_rate")
+
+
+def median_us(samples: list[float]) -> tuple[float, float]:
+    """(median, 90th percentile) [us] of per-call times [s]."""
+    values = np.array(samples) * 1e6
+    return float(statistics.median(values)), float(np.percentile(values, 90))
+
+
+def core_timings(repeat: int = 3) -> None:
+    """Per-call times along the states of a 2 s offline run of the default scenario."""
+    offline = run_arm_closed_loop(DEFAULT_ARM_SCENARIO, 2.0)
+    log, u = offline.log, offline.run.u
+    setup = ArmSetup.named(DEFAULT_ARM_SCENARIO)
+    controller = ArmModeController(setup)
+    n = log.tau.shape[0]
+    shaping, glue = [], []
+    for _ in range(repeat):
+        controller.shaping.reset()
+        for k in range(n):
+            started = time.perf_counter()
+            controller.shaping.step(log.q[k], log.v[k], u[k], log.wrist_wrench[k])
+            shaping.append(time.perf_counter() - started)
+        controller.shaping.reset()
+        for k in range(n):
+            started = time.perf_counter()
+            controller.pole_state(log.q[k], log.v[k])
+            controller.torques(log.q[k], log.v[k], u[k], log.wrist_wrench[k])
+            glue.append(time.perf_counter() - started)
+    plant = ArmTorquePlant(setup.scenario.params, controller.arm)
+    start = setup.orbit_start(plant.arm)
+    advance = []
+    for _ in range(repeat):
+        plant.reset(*start)
+        for k in range(n):
+            started = time.perf_counter()
+            plant.advance(log.tau[k], setup.scenario.control_period)
+            advance.append(time.perf_counter() - started)
+    for label, samples, goal in (
+            ("inertia-shaping step", shaping, SHAPING_GOAL_US),
+            ("hoop_control arm part per tick (FK, limits, manipulability, shaping)", glue, None),
+            ("hoop_sim arm plant per 5 ms period (RK4 1 ms + F/T reading)", advance, None)):
+        p50, p90 = median_us(samples)
+        goal_text = f" (goal <= {goal:g} us)" if goal else ""
+        print(f"  {label}: median {p50:.0f} us, p90 {p90:.0f} us over {len(samples)} calls"
+              f"{goal_text}")
+
+
+def launch(out: Path, domain_id: int, *args: str) -> tuple[dict, float]:
+    """Run hoop-launch; (summary.json, wall time of the launch [s])."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    started = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "hoop_bringup.launch", "--quiet", "--out",
+                           str(out), "--plant", "talos_arm", "--estimator", "truth_samples",
+                           *args], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - started
+    if proc.returncode != 0:
+        sys.exit(f"hoop-launch failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return json.loads((out / "summary.json").read_text()), wall
+
+
+def startup_seconds(out: Path) -> str:
+    """hoop_sim's logged time to compute the steady orbit."""
+    match = re.search(r"steady orbit computed in ([0-9.]+) s",
+                      (out / "logs" / "hoop_sim.log").read_text())
+    return match.group(1) if match else "?"
+
+
+def print_graph(summary: dict, wall: float, out: Path) -> None:
+    """The lockstep run's figures."""
+    rtf = summary["realtime_factor"]
+    print(f"  real-time factor {rtf:.2f} (goal >= {RTF_GOAL:g}); launch wall time {wall:.1f} s "
+          f"(steady orbit at start-up {startup_seconds(out)} s); command wait p50 "
+          f"{summary['command_wait_ms_p50']:.2f} ms, p99 {summary['command_wait_ms_p99']:.2f} "
+          f"ms; stop reason: {summary['stop_reason']}")
+    print("  " + ", ".join(f"{key} {summary[key]:.3g}" for key in SUMMARY_KEYS
+                           if isinstance(summary.get(key), float)))
+    arm = summary["arm"]
+    print(f"  arm ({arm['scenario']}): peak |tau|/limit {arm['peak_effort_ratio']:.3f}, peak "
+          f"|qdot|/limit {arm['peak_velocity_ratio']:.3f} (binding: velocity "
+          f"{arm['binding']['velocity']}, effort {arm['binding']['effort']}), least position "
+          f"margin {arm['least_limit_margin']:.3f} rad, manipulability "
+          f"{arm['manipulability_min']:.4f} .. {arm['manipulability_max']:.4f} (nominal "
+          f"{arm['manipulability_nominal']:.4f}); residuals |z| {arm['residual_z_abs_max']:.1e}"
+          f" m, |alpha3| {arm['residual_alpha3_abs_max']:.1e} rad")
+    print(f"  saturation: {arm['saturation']}; hoop_sim saturated "
+          f"{arm['sim_saturated_steps']:.0f} of {arm['periods']} periods")
+    print("  | joint | peak \\|tau\\|/limit | peak \\|qdot\\|/limit | least margin [rad] | "
+          "saturated periods |")
+    print("  |---|---|---|---|---|")
+    for name, figures in arm["joints"].items():
+        print(f"  | {name} | {figures['effort_ratio']:.2f} | {figures['velocity_ratio']:.2f} | "
+              f"{figures['limit_margin']:.3f} | {figures['saturated_periods']} |")
+
+
+def main() -> None:
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=25.0)
+    parser.add_argument("--realtime-duration", type=float, default=0.0)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    out = args.out or Path(tempfile.mkdtemp(prefix="bench_arm_graph_"))
+    domain = 150 + os.getpid() % 50
+    print(f"core, along a 2 s offline run of {DEFAULT_ARM_SCENARIO}:")
+    core_timings()
+    print(f"lockstep graph, {DEFAULT_ARM_SCENARIO}, {args.duration:g} s of sim time "
+          f"(run folders in {out}):")
+    summary, wall = launch(out / "lockstep", domain, "--mode", "lockstep", "--duration",
+                           str(args.duration))
+    print_graph(summary, wall, out / "lockstep")
+    if args.realtime_duration > 0.0:
+        print(f"realtime graph at 1x, {args.realtime_duration:g} s:")
+        summary, wall = launch(out / "realtime", domain + 1, "--mode", "realtime",
+                               "--duration", str(args.realtime_duration))
+        periods = max(summary["timer_periods"], 1)
+        print(f"  held ticks {summary['held_ticks']:.0f} of {periods:.0f} "
+              f"({100 * summary['held_ticks'] / periods:.2f} %), late commands "
+              f"{summary['late_commands']:.0f}, missed ticks {summary['missed_ticks']:.0f}; "
+              f"real-time factor {summary['realtime_factor']:.3f}; {summary['stop_reason']}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""The vision sensor, frame by frame: the emulated camera frame of the true hoop and pole
+poses, then PnP warm-started from the previous frame's pose (issue #6).
+
+One call per exposure (every vision period); what comes out is what the vision node
+publishes on /hoop/pose_estimate: the hoop pose in the world with its PnP covariance, or
+no estimate for that exposure (frame dropped, or PnP failed). The offline closed loop,
+the camera replay and the ROS vision node all use this class, so they draw the same
+random numbers in the same order for the same seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoop_core.params import Params
+from hoop_core.vision.camera import (
+    CameraIntrinsics,
+    FiducialLayout,
+    HoopCameraEmulator,
+    PinholeCamera,
+    look_at,
+)
+from hoop_core.vision.pnp import solve_pnp
+
+OK, DROPPED, PNP_FAILED = "ok", "dropped", "pnp_failed"
+# [px]: the smallest pixel sigma of the PnP covariance, so that a noise-free camera still
+# gives a positive definite measurement covariance (the detector's sub-pixel floor).
+MIN_PIXEL_SIGMA = 0.05
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The emulated camera (defaults: `PinholeCamera.default`, `FiducialLayout.ring`, the
+    emulator's noise and latency): image width x height [px], horizontal field of view
+    hfov [deg], optical centre `position` and the point it looks at `target` (world [m]),
+    fiducials on the ring (plus the distinct marker, marker_offset [m] out of the ring
+    plane), pixel_noise [px] (std per axis), drop_rate (probability of losing a frame),
+    latency [s] (exposure to publication)."""
+
+    width: int = 1280
+    height: int = 960
+    hfov: float = 60.0
+    position: tuple[float, float, float] = (0.0, 1.5, 0.65)
+    target: tuple[float, float, float] = (0.0, 0.0, 0.3)
+    fiducials: int = 16
+    marker_offset: float = -0.03
+    pixel_noise: float = 0.5
+    drop_rate: float = 0.0
+    latency: float = 0.01
+
+    def emulator(self, params: Params) -> HoopCameraEmulator:
+        """The camera emulator; ValueError on an impossible configuration."""
+        intrinsics = CameraIntrinsics.from_fov(self.width, self.height, math.radians(self.hfov))
+        eye = np.array(self.position, dtype=float)
+        camera = PinholeCamera(intrinsics, look_at(eye, np.array(self.target, dtype=float)), eye)
+        layout = FiducialLayout.ring(params.l_h, self.fiducials, self.marker_offset)
+        return HoopCameraEmulator(camera, layout, params, pixel_noise=self.pixel_noise,
+                                  drop_probability=self.drop_rate, latency=self.latency)
+
+
+@dataclass(frozen=True)
+class PoseFrame:
+    """One exposure through the sensor.
+
+    status: OK, DROPPED (the camera lost the frame) or PNP_FAILED (message says why);
+    t_exposure [s]; visible: fiducials seen (0 when dropped); R_wh, o_h: hoop pose in the
+    world [m] and covariance (6, 6) in the ROS PoseWithCovariance order (x, y, z, rot x,
+    y, z about the world axes; hoop_core.vision.pnp), None unless OK.
+    """
+
+    status: str
+    t_exposure: float
+    visible: int = 0
+    message: str = ""
+    R_wh: np.ndarray | None = None
+    o_h: np.ndarray | None = None
+    covariance: np.ndarray | None = None
+
+    @property
+    def ok(self) -> bool:
+        """A pose estimate came out of this exposure."""
+        return self.status == OK
+
+
+class CameraPoseSensor:
+    """The emulator (camera, fiducials, pole occlusion, pixel noise, drops) and PnP with
+    the pixel noise (at least MIN_PIXEL_SIGMA) as its sigma, warm-started from the last
+    successful frame (from the homography after a failure or at the first frame).
+    Counters: frames, dropped, pnp_failures."""
+
+    def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator) -> None:
+        self.emulator = emulator
+        self.rng = rng
+        self._previous: tuple[np.ndarray, np.ndarray] | None = None
+        self.frames = self.dropped = self.pnp_failures = 0
+
+    def frame(self, R_wh: np.ndarray, o_h: np.ndarray, R_wp: np.ndarray, o_p: np.ndarray,
+              t_exposure: float) -> PoseFrame:
+        """The exposure at t_exposure [s] of the true hoop pose (R_wh, o_h) and pole pose
+        (R_wp, o_p) (world, [m])."""
+        self.frames += 1
+        emulator = self.emulator
+        observation = emulator.observe(R_wh, o_h, R_wp, o_p, self.rng, t_exposure=t_exposure)
+        if observation is None:
+            self.dropped += 1
+            return PoseFrame(DROPPED, t_exposure, message="frame dropped")
+        pose = solve_pnp(observation.pixels, observation.ids, emulator.camera, emulator.layout,
+                         self._previous,
+                         max(emulator.pixel_noise, MIN_PIXEL_SIGMA))
+        visible = len(observation.ids)
+        if not pose.success:
+            self.pnp_failures += 1
+            self._previous = None
+            return PoseFrame(PNP_FAILED, t_exposure, visible, pose.message)
+        self._previous = (pose.R_wh, pose.o_h)
+        return PoseFrame(OK, t_exposure, visible, pose.message, pose.R_wh, pose.o_h,
+                         pose.covariance)

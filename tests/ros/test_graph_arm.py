@@ -1,0 +1,194 @@
+"""The graph on TALOS's arm (plant talos_arm, issue #5), lockstep: 3 s runs of the
+default arm scenario shared by the tests, one with the hoop estimator on truth samples
+and one on the camera (the default: hoop_vision_emu's frames, the camera estimator
+handed the orbit's hoop state at the start), and a short run whose arm cannot hold a
+heavy pole (saturation, then a joint limit). The arm graph equals the offline arm loop
+(run_arm_closed_loop: the same torque plant and shaping, split over hoop_sim and
+hoop_control) bit for bit on truth samples, and follows it on the camera."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hoop_bringup.bag.reader import bag_info, iter_messages
+from hoop_bringup.report import RunSource
+from hoop_bringup.run_data import GraphRun
+from hoop_control.msg_conv import stamp_ns, wrench_array
+from hoop_core.arm.closed_loop import run_arm_closed_loop
+from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
+from hoop_sim.markers import ARM_ID
+
+DURATION = 3.0
+SCENARIO = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+N_TICKS = round(DURATION / SCENARIO.control_period) + 1
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def arm_launch(tmp_path_factory, launch):
+    result = launch(tmp_path_factory.mktemp("arm") / "run", "--plant", "talos_arm",
+                    "--estimator", "truth_samples", "--duration", str(DURATION))
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result
+
+
+def read_run(result) -> GraphRun:
+    source = RunSource.locate(result.out)
+    sim = source.settings["hoop_sim"]
+    return GraphRun.read(source.bag, sim.model, sim.control_period, arm=sim.arm)
+
+
+@pytest.fixture(scope="module")
+def graph_run(arm_launch) -> GraphRun:
+    return read_run(arm_launch)
+
+
+@pytest.fixture(scope="module")
+def camera_launch(tmp_path_factory, launch):
+    result = launch(tmp_path_factory.mktemp("arm_camera") / "run", "--plant", "talos_arm",
+                    "--duration", str(DURATION))
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result
+
+
+def test_arm_graph_equals_the_offline_arm_loop_bit_for_bit(graph_run):
+    offline = run_arm_closed_loop(SCENARIO, DURATION)
+    run, log = graph_run.trajectory, graph_run.arm.log
+    assert run.t.size == offline.run.t.size == N_TICKS
+    for name in ("t", "q", "nu", "u"):
+        assert np.array_equal(getattr(run, name), getattr(offline.run, name)), name
+    for name in ("q", "v", "tau", "wrist_wrench"):
+        assert np.array_equal(getattr(log, name), getattr(offline.log, name)), name
+    np.testing.assert_allclose(log.t, offline.log.t, rtol=0, atol=1e-12)
+
+
+def check_objectives_and_limits(result, graph_run: GraphRun) -> None:
+    """What 3 s on the orbit can show of the hoop objectives, the pole's motion, the arm
+    inside every limit without saturation, and the summary's arm figures."""
+    run, arm_run = graph_run.trajectory, graph_run.arm
+    arm, log = arm_run.arm, arm_run.log
+    assert np.abs(run.q[:, 2] - SCENARIO.z_od).max() < 2e-3
+    assert np.abs(run.nu[:, 0] - SCENARIO.gamma_dot_d).max() < 5e-3
+    assert np.abs(run.q[:, 1]).max() < 5e-3 and np.abs(run.q[:, 4]).max() < 5e-3
+    p = SCENARIO.params
+    theta_dot = p.l_h * np.cos(run.q[:, 4]) / p.r_p * run.nu[:, 0]
+    assert theta_dot.min() > 2.0 * p.min_contact_theta_dot
+    assert np.abs(run.q[:, 5:7]).max() < 0.04 and np.abs(run.q[:, 7:]).max() < 0.08
+    assert np.all((log.q > arm.lower) & (log.q < arm.upper))
+    assert np.all(np.abs(log.v) < arm.velocity_limit)
+    assert np.all(np.abs(log.tau) <= arm.effort_limit)
+    assert np.abs(run.extra["arm_residual_z"]).max() < 1e-4
+    assert np.abs(run.extra["arm_residual_alpha3"]).max() < 5e-3
+    assert run.extra["contact_normal"].min() > 1.0  # the coupled plant's
+    summary = result.summary
+    assert summary["stop_reason"] == "completed"
+    assert summary["contact_normal_min"] == pytest.approx(run.extra["contact_normal"].min())
+    arm_summary = summary["arm"]
+    usage = arm_run.usage()
+    assert set(arm_summary["joints"]) == set(arm.joint_names)
+    for j, name in enumerate(arm.joint_names):
+        figures = arm_summary["joints"][name]
+        assert figures["effort_ratio"] == pytest.approx(usage.effort_ratio[j])
+        assert figures["velocity_ratio"] == pytest.approx(usage.velocity_ratio[j])
+        assert figures["limit_margin"] == pytest.approx(usage.limit_margin[j])
+        assert figures["saturated_periods"] == 0
+    assert 0.5 < arm_summary["peak_effort_ratio"] < 1.0
+    assert 0.5 < arm_summary["peak_velocity_ratio"] < 1.0
+    assert arm_summary["saturated_periods"] == 0 and arm_summary["sim_saturated_steps"] == 0
+    nominal = arm_summary["manipulability_nominal"]
+    assert 0.9 * nominal < arm_summary["manipulability_min"] < nominal
+    assert arm_summary["periods"] == N_TICKS - 1
+
+
+def test_hoop_objectives_and_the_arm_inside_its_limits(arm_launch, graph_run):
+    check_objectives_and_limits(arm_launch, graph_run)
+
+
+def test_arm_on_the_camera_follows_the_offline_loop_inside_its_limits(camera_launch):
+    """The default graph on the arm: the camera estimator starts from the orbit's hoop
+    state handed over (no u = 0 hold, which would throw the arm off its orbit), then
+    fuses every frame; the graph follows the offline arm loop on the camera (the same
+    seed; only the pose messages' quaternions differ), meets what 3 s show of the
+    objectives, stays inside every joint limit without saturation."""
+    graph_run = read_run(camera_launch)
+    offline = run_arm_closed_loop(SCENARIO, DURATION, estimator="camera", seed=0)
+    run = graph_run.trajectory
+    assert offline.run.stop_reason == "completed" and run.t.size == offline.run.t.size
+    assert np.abs(run.q - offline.run.q).max() < 1e-6
+    assert np.abs(run.u - offline.run.u).max() < 1e-3 * np.abs(offline.run.u).max()
+    assert np.abs(graph_run.arm.log.tau - offline.log.tau).max() < 1e-3
+    assert (run.u[0] != 0.0).all()  # an estimate from the first tick: no hold
+    check_objectives_and_limits(camera_launch, graph_run)
+    summary = camera_launch.summary
+    assert summary["estimator"] == "camera"
+    est = summary["estimation"]
+    assert est["first_estimate_time"] == 0.0 and est["pairs"] == N_TICKS
+    bounds = {"gamma": 2e-4, "psi": 1e-3, "z_o": 1e-4, "theta": 3e-3, "phi": 2e-4,
+              "gamma_rate": 2e-3, "psi_rate": 2e-2}  # rad, m, rad/s (the whole 3 s)
+    for name, bound in bounds.items():
+        assert 0.0 < est[f"{name}_tail_rms"] < bound, name
+    control = graph_run.status["hoop_control"]
+    assert control.level == 0 and control.number("hold_ticks") == 0
+    assert control.number("frames_missing") == control.number("frames_gated") == 0
+    assert control.number("frames_fused") >= DURATION / SCENARIO.vision_period - 2
+
+
+def test_bag_has_the_arm_topics_at_every_tick(arm_launch):
+    info = {t["name"]: t["count"] for t in bag_info(arm_launch.bag)["topics"]}
+    for topic in ("/pole/joint_states", "/pole/wrist_wrench", "/arm/effort_cmd",
+                  "/pole/effort_cmd", "/hoop/contact_state_truth", "/pole/pose_truth"):
+        assert info[topic] == N_TICKS, topic
+    stamps, joints = [], None
+    for item in iter_messages(arm_launch.bag, ["/pole/wrist_wrench", "/arm/effort_cmd",
+                                               "/hoop/markers"]):
+        msg = item.message
+        if item.topic == "/pole/wrist_wrench":
+            stamps.append(stamp_ns(msg.header.stamp))
+            assert np.linalg.norm(wrench_array(msg, item.topic)[:3]) > 1.0  # the hoop
+        elif item.topic == "/arm/effort_cmd":
+            joints = list(msg.name)
+        else:
+            assert {m.id for m in msg.markers} >= {ARM_ID}
+    assert np.all(np.diff(stamps) == round(SCENARIO.control_period * 1e9))
+    assert joints == [f"arm_left_{i}_joint" for i in range(1, 8)]
+
+
+def test_diagnostics_report_the_arm(graph_run):
+    control, sim = graph_run.status["hoop_control"], graph_run.status["hoop_sim"]
+    assert control.level == 0 and sim.level == 0
+    assert control.values["arm_scenario"] == SCENARIO.name == sim.values["arm_scenario"]
+    assert control.number("arm_ticks") == N_TICKS
+    assert control.number("arm_saturated_steps") == 0 == control.number("arm_limit_ticks")
+    assert control.number("arm_singular_ticks") == 0
+    assert 0.0 < control.number("arm_least_limit_margin") < 0.05  # arm_left_7, SPEC docs
+    assert control.values["arm_least_limit_margin_joint"] == "arm_left_7_joint"
+    assert sim.values["plant"] == "talos_arm" and sim.number("arm_steps") == N_TICKS - 1
+
+
+def test_a_heavy_pole_saturates_counted_and_stops_at_a_joint_limit(tmp_path, launch,
+                                                                    config_file):
+    """A 1 kg pole is beyond the arm: the shaping saturates (counted, WARN, in the summary)
+    and the wrist leaves its velocity limit within a few periods: the run ends there with
+    the joint named, exactly as the offline loop does."""
+    config = config_file(tmp_path / "heavy.yaml", {"/**": {"pole_mass": 1.0}})
+    result = launch(tmp_path / "run", "--plant", "talos_arm", "--estimator", "truth_samples",
+                    "--duration", "1", "--config", str(config))
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = result.summary
+    offline = run_arm_closed_loop(SCENARIO, 1.0, pole_mass=1.0)
+    assert offline.run.stop_reason.startswith("plant: joint limit: arm_left_")
+    assert summary["stop_reason"] == offline.run.stop_reason
+    arm = summary["arm"]
+    assert arm["saturated_periods"] == offline.saturated_steps > 0
+    assert arm["saturation"] == offline.saturation
+    source = RunSource.locate(result.out)
+    sim = source.settings["hoop_sim"]
+    run = GraphRun.read(source.bag, sim.model, sim.control_period, arm=sim.arm)
+    control = run.status["hoop_control"]
+    assert control.level == 1 and "torque saturated" in control.message  # WARN
+    peak = float(np.max(np.abs(offline.log.tau_command) / offline.arm.effort_limit))
+    assert math.isclose(control.number("arm_peak_effort_ratio"), peak, rel_tol=1e-5)
+    assert np.array_equal(run.trajectory.q, offline.run.q)
