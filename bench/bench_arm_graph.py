@@ -7,8 +7,9 @@ scenario run by hoop-launch, and the per-tick cost of the arm's parts.
     kinematics, limits, manipulability, shaping), and hoop_sim's arm plant per 5 ms
     period (`ArmTorquePlant.advance`: 5 RK4 steps of the coupled model and the F/T
     reading), along the states of an offline run of the scenario;
-  * the lockstep graph (`hoop-launch --plant talos_arm --estimator truth_samples`, the
-    offline loop's estimator) over --duration of sim time (default 25 s): hoop_sim's
+  * the lockstep graph (`hoop-launch --plant talos_arm --estimator E`, E = --estimator:
+    camera, the graph's default, or truth_samples) over --duration of sim time
+    (default 25 s): hoop_sim's
     real-time factor while ticking (goal >= 1), the hoop objectives of summary.json, per
     joint the peak |tau| / limit, |qdot| / limit and the least margin to a position limit,
     the saturation counts, the manipulability range, and the start-up (the steady orbit
@@ -17,7 +18,7 @@ scenario run by hoop-launch, and the per-tick cost of the arm's parts.
     plant integrated without a fresh command) and late commands.
 
 Run: .venv/bin/python bench/bench_arm_graph.py [--duration 25] [--realtime-duration 0]
-     [--out DIR]
+     [--estimator camera|truth_samples] [--out DIR]
 """
 
 from __future__ import annotations
@@ -92,13 +93,13 @@ def core_timings(repeat: int = 3) -> None:
               f"{goal_text}")
 
 
-def launch(out: Path, domain_id: int, *args: str) -> tuple[dict, float]:
+def launch(out: Path, domain_id: int, estimator: str, *args: str) -> tuple[dict, float]:
     """Run hoop-launch; (summary.json, wall time of the launch [s])."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     started = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "hoop_bringup.launch", "--quiet", "--out",
-                           str(out), "--plant", "talos_arm", "--estimator", "truth_samples",
+                           str(out), "--plant", "talos_arm", "--estimator", estimator,
                            *args], env=env, capture_output=True, text=True)
     wall = time.perf_counter() - started
     if proc.returncode != 0:
@@ -146,21 +147,23 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=25.0)
     parser.add_argument("--realtime-duration", type=float, default=0.0)
+    parser.add_argument("--estimator", choices=("camera", "truth_samples"), default="camera")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="bench_arm_graph_"))
     domain = 150 + os.getpid() % 50
     print(f"core, along a 2 s offline run of {DEFAULT_ARM_SCENARIO}:")
     core_timings()
-    print(f"lockstep graph, {DEFAULT_ARM_SCENARIO}, {args.duration:g} s of sim time "
+    print(f"lockstep graph, {DEFAULT_ARM_SCENARIO}, estimator {args.estimator}, "
+          f"{args.duration:g} s of sim time "
           f"(run folders in {out}):")
-    summary, wall = launch(out / "lockstep", domain, "--mode", "lockstep", "--duration",
-                           str(args.duration))
+    summary, wall = launch(out / "lockstep", domain, args.estimator, "--mode", "lockstep",
+                           "--duration", str(args.duration))
     print_graph(summary, wall, out / "lockstep")
     if args.realtime_duration > 0.0:
         print(f"realtime graph at 1x, {args.realtime_duration:g} s:")
-        summary, wall = launch(out / "realtime", domain + 1, "--mode", "realtime",
-                               "--duration", str(args.realtime_duration))
+        summary, wall = launch(out / "realtime", domain + 1, args.estimator, "--mode",
+                               "realtime", "--duration", str(args.realtime_duration))
         periods = max(summary["timer_periods"], 1)
         print(f"  held ticks {summary['held_ticks']:.0f} of {periods:.0f} "
               f"({100 * summary['held_ticks'] / periods:.2f} %), late commands "

@@ -5,7 +5,8 @@ Timing per control tick k (t_k = k T): the hoop estimator takes its measurement 
 true state (`hoop_core.estimation.loop_estimators`: by default the true hoop state when
 t_k is a vision instant; or the camera chain); the controller computes u_k from (hoop
 estimate, measured pole state), u_k = 0 while the estimator has no estimate yet (the
-camera's first frame is late); the plant integrates [t_k, t_k+1] with u_k held; the
+camera's, until its rate estimates are known: its second frame, unless it was handed a
+prior at t = 0); the plant integrates [t_k, t_k+1] with u_k held; the
 estimator predicts with v_p.
 The plant is the model (RK4) or any `hoop_core.plant.Plant` (MuJoCo's contact world).
 """
