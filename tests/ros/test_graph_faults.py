@@ -52,7 +52,7 @@ def _first_contact_loss(model, make_controller, friction: float, duration: float
                           record_contact=False)
     monitor = ContactMonitor(model, friction)
     for t, q, nu, u in zip(run.t, run.q, run.nu, run.u, strict=True):
-        event = monitor.check(float(t), q, nu, u)
+        event = monitor.check(float(t), q, nu, model.forward_dynamics(q, nu, u))
         if event is not None:
             return float(t), event
     raise AssertionError("no contact loss offline")

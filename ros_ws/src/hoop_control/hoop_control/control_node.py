@@ -418,19 +418,18 @@ class ControlNode(GraphNode):
         if estimate is None:
             out = hold_output(self.model.m)
             self._hold_ticks += 1
-        elif self._safe_hold is not None:
-            q_est = np.concatenate([estimate.q_c, q_p])
-            nu_est = np.concatenate([estimate.nu_h, qp_dot])
-            out = dataclasses.replace(hold_output(self.model.m),
-                                      u=self._safe_hold.u(q_est, nu_est))
         else:
             q_est = np.concatenate([estimate.q_c, q_p])
             nu_est = np.concatenate([estimate.nu_h, qp_dot])
-            try:
-                out = self.controller.step(t, q_est, nu_est)
-            except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
-                self._stop(f"controller: {error} at t = {t:.3f} s")
-                return
+            if self._safe_hold is not None:
+                out = dataclasses.replace(hold_output(self.model.m),
+                                          u=self._safe_hold.u(q_est, nu_est))
+            else:
+                try:
+                    out = self.controller.step(t, q_est, nu_est)
+                except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
+                    self._stop(f"controller: {error} at t = {t:.3f} s")
+                    return
         tau = None
         if self.arm is not None:
             try:

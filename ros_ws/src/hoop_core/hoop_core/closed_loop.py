@@ -29,7 +29,7 @@ from hoop_core.estimation.loop_estimators import (
 )
 from hoop_core.integrate import COMPLETED, Trajectory
 from hoop_core.model import HoopPoleModel
-from hoop_core.plant import PLANT_DT, ModelPlant, Plant
+from hoop_core.plant import PLANT_DT, ModelPlant, Plant, model_acceleration
 
 
 @dataclass(frozen=True)
@@ -112,10 +112,8 @@ def run_closed_loop(
             except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
                 reason = f"controller: {error} at t = {t:.3f} s"
                 break
-        if record_contact:  # the model plant reuses nu_dot as its first RK4 stage
-            nu_dot = (plant.acceleration(out.u) if isinstance(plant, ModelPlant)
-                      else model.forward_dynamics(q, nu, out.u))
-            wrench = model.contact_wrench(q, nu, nu_dot)
+        if record_contact:
+            wrench = model.contact_wrench(q, nu, model_acceleration(plant, q, nu, out.u))
             normal, friction = wrench.normal, wrench.friction_ratio
         else:
             normal = friction = math.nan

@@ -70,11 +70,12 @@ class ContactMonitor:
             raise ValueError(f"friction_coefficient must be positive, got "
                              f"{self.friction_coefficient}")
 
-    def check(self, t: float, q: np.ndarray, nu: np.ndarray, u: np.ndarray
+    def check(self, t: float, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray
               ) -> ContactLossEvent | None:
-        """Check the contact at time t [s], state (q, nu), input u applied from there; the
-        event if a new loss of contact starts here, else None."""
-        wrench = self.model.contact_wrench(q, nu, self.model.forward_dynamics(q, nu, u))
+        """Check the contact at time t [s], state (q, nu), accelerations nu_dot under the
+        input applied from there (`hoop_core.plant.model_acceleration`); the event if a new
+        loss of contact starts here, else None."""
+        wrench = self.model.contact_wrench(q, nu, nu_dot)
         self.normal, self.friction_ratio = wrench.normal, wrench.friction_ratio
         cause = (NORMAL if wrench.normal <= 0.0
                  else FRICTION if wrench.friction_ratio > self.friction_coefficient else None)

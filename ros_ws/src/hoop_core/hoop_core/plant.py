@@ -108,3 +108,13 @@ class ModelPlant:
         q, nu, violation = rk4_advance(self.model, *self._state, u, duration, self.dt, slope)
         self._state = (q, nu)
         return PlantStep(q, nu, violation)
+
+
+def model_acceleration(plant: Plant, q: np.ndarray, nu: np.ndarray, u: np.ndarray
+                       ) -> np.ndarray:
+    """The model's nu_dot at (q, nu), the plant's current state, under u: a ModelPlant's
+    `acceleration` (its next advance reuses it as the first RK4 stage, so asking costs
+    nothing extra) or the model's forward dynamics."""
+    if isinstance(plant, ModelPlant):
+        return plant.acceleration(u)
+    return plant.model.forward_dynamics(q, nu, u)

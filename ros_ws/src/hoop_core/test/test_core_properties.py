@@ -63,7 +63,7 @@ def test_contact_monitor_reports_finite_forces_or_refuses(model, values, frictio
     u = np.array(values[13:])
     monitor = ContactMonitor(model, friction)
     try:
-        event = monitor.check(0.0, q, nu, u)
+        event = monitor.check(0.0, q, nu, model.forward_dynamics(q, nu, u))
     except DOCUMENTED:
         return
     assert math.isfinite(monitor.normal)

@@ -105,7 +105,7 @@ from hoop_core.contact_world.plant import MujocoPlant
 from hoop_core.integrate import COMPLETED
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
-from hoop_core.plant import ModelPlant, PlantStep
+from hoop_core.plant import ModelPlant, PlantStep, model_acceleration
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_sim.markers import SceneMarkers
 
@@ -386,7 +386,8 @@ class SimNode(GraphNode):
         physics is the model: in the contact world the hoop really separates or slides and
         the plant reports it). True if the run ends here."""
         try:
-            event = self._contact.check(t, self.q, self.nu, u)
+            event = self._contact.check(
+                t, self.q, self.nu, model_acceleration(self.plant, self.q, self.nu, u))
         except (ValueError, np.linalg.LinAlgError):
             return False  # no contact force: the plant's own check reports the state
         if event is None:

@@ -94,6 +94,12 @@ def summarize(
     def tail_max(values: np.ndarray) -> float:
         return float(np.abs(values[tail]).max()) if tail.any() else math.nan
 
+    def run_max(cols: list[int]) -> float | None:
+        """max |q| of the columns over the run (None: no such column; nan: no sample)."""
+        if not cols:
+            return None
+        return float(np.abs(q[:, cols]).max()) if t.size else math.nan
+
     xy_cols = [col[n] for n in ("x", "y") if n in col]
     alpha_cols = [col[n] for n in ("alpha1", "alpha2", "alpha3") if n in col]
     last = _window(t, end - TAIL_AMPLITUDE, end)
@@ -116,10 +122,8 @@ def summarize(
         "phi_abs_max": tail_max(q[:, 4]),
         "theta_dot_min": float(theta_dots.min()) if t.size else math.nan,
         "theta_dot_contact_min": params.min_contact_theta_dot,
-        "pole_xy_abs_max": (float(np.abs(q[:, xy_cols]).max()) if t.size else math.nan)
-        if xy_cols else None,
-        "pole_alpha_abs_max": (float(np.abs(q[:, alpha_cols]).max()) if t.size else math.nan)
-        if alpha_cols else None,
+        "pole_xy_abs_max": run_max(xy_cols),
+        "pole_alpha_abs_max": run_max(alpha_cols),
         "pole_drift_rate": (
             _drift_rate(t, q[:, xy_cols], period, end - TAIL_ERRORS) if len(xy_cols) == 2
             else None
