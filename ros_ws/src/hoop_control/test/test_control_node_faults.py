@@ -37,9 +37,13 @@ T_NS = 5_000_000
 pytestmark = pytest.mark.slow
 
 
-def _diagnostic_values(peer: GraphPeer) -> tuple[int, dict[str, str]]:
-    """(level, key values) of hoop_control's latest diagnostics."""
+def _diagnostic_values(peer: GraphPeer) -> tuple[int | None, dict[str, str]]:
+    """(level, key values) of hoop_control's latest diagnostics; (None, {}) before the
+    first one arrives (diagnostics come at a wall-clock period: a fast test gets there
+    first)."""
     status = [s for d in peer.received(DIAGNOSTICS) for s in d.status if s.name == "hoop_control"]
+    if not status:
+        return None, {}
     return status[-1].level, {kv.key: kv.value for kv in status[-1].values}
 
 
@@ -86,6 +90,8 @@ def test_bad_inputs_are_dropped_counted_and_never_used(tmp_path):
         peer.publish(HOOP_CONTACT_STATE_TRUTH, joint_state(0, CONTACT_COORDS, q[:5], rates))
         peer.publish(POLE_JOINT_STATES, pole(0))
         assert peer.wait_for(lambda: commands() == 1, 10.0)
+        # (the estimate is published after the command, on its own topic)
+        assert peer.wait_for(lambda: len(peer.received(HOOP_CONTACT_STATE)) == 1, 5.0)
         # The estimate is the good sample: the bad ones were not used.
         estimate = peer.received(HOOP_CONTACT_STATE)[-1]
         assert np.array_equal(estimate.position, q[:5])
@@ -213,6 +219,8 @@ def test_pole_state_stale_in_realtime_goes_to_safe_hold(tmp_path):
         assert commands() == 20
         tick(60)
         assert peer.wait_for(lambda: commands() == 21, 10.0)
+        assert peer.wait_for(lambda: stamp_ns(
+            peer.received(HOOP_CONTACT_STATE)[-1].header.stamp) == 60 * T_NS, 5.0)
         command = peer.received(POLE_EFFORT_CMD)[-1]
         estimate = peer.received(HOOP_CONTACT_STATE)[-1]
         assert stamp_ns(command.header.stamp) == stamp_ns(estimate.header.stamp) == 60 * T_NS

@@ -68,7 +68,10 @@ def test_first_state_then_one_tick_per_command_then_timeout(sim):
     peer, proc = sim
     model = HoopPoleModel(Params.paper(), "xy_rxry")
     q, nu = initial_state(model)
-    assert peer.wait_for(lambda: peer.received(CLOCK), 60.0), "no first state"
+    first_state = (POLE_JOINT_STATES, HOOP_CONTACT_STATE_TRUTH, HOOP_POSE_TRUTH, HOOP_MARKERS,
+                   CLOCK)
+    assert peer.wait_for(lambda: all(peer.received(t) for t in first_state), 60.0), \
+        "no first state"
     assert peer.wait_matched(10.0)
 
     # The first state, at t = 0, on every topic.
@@ -100,7 +103,9 @@ def test_first_state_then_one_tick_per_command_then_timeout(sim):
     for k in range(3):
         u = np.array([10.0, -5.0, 1.0, 0.5]) * (k + 1)
         peer.publish(POLE_EFFORT_CMD, joint_state(k * T_NS, model.pole_names, effort=u))
-        assert peer.wait_for(lambda k=k: len(peer.received(POLE_JOINT_STATES)) == k + 2, 10.0)
+        assert peer.wait_for(lambda k=k: all(  # one message per tick on each topic
+            len(peer.received(topic)) == k + 2
+            for topic in (POLE_JOINT_STATES, HOOP_CONTACT_STATE_TRUTH, CLOCK)), 10.0)
         step = plant.advance(u, 0.005)
         state = peer.received(POLE_JOINT_STATES)[-1]
         assert stamp_ns(state.header.stamp) == (k + 1) * T_NS
