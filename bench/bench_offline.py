@@ -10,6 +10,7 @@ machine may be shared: each figure is the best of --repeat runs, and the CPU tim
 printed beside the wall time (a wall time well above it means the core was busy).
 
 Run: .venv/bin/python bench/bench_offline.py [--repeat 3] [--duration 30] [--plant-dt DT]
+                                             [--plant-method rk4|dopri5]
 """
 
 from __future__ import annotations
@@ -26,10 +27,11 @@ import numpy as np
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import HoopController
 from hoop_core.estimation.loop_estimators import TruthSampleEstimator
+from hoop_core.integrate import METHODS, integration_method
 from hoop_core.model import HoopPoleModel
 from hoop_core.offline import build_parser, build_plant, config_from_args
 from hoop_core.params import Params
-from hoop_core.plant import PLANT_DT, ModelPlant
+from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant
 from hoop_core.scenario import initial_state
 
 SAMPLES = 300  # control ticks of the run at which the pieces are timed
@@ -70,25 +72,32 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs of the scenario")
     parser.add_argument("--duration", type=float, default=30.0, help="simulated time [s]")
     parser.add_argument("--plant-dt", type=float, default=PLANT_DT,
-                        help="RK4 step of the model plant [s]")
+                        help="integration step of the model plant [s]")
+    parser.add_argument("--plant-method", choices=sorted(METHODS), default=PLANT_METHOD.name,
+                        help="Runge-Kutta method of the model plant")
     args = parser.parse_args()
     print(f"process {pin_to_one_core()}; load average {os.getloadavg()[0]:.2f} "
           f"(1 min) on {os.cpu_count()} CPUs")
 
     offline_args = build_parser().parse_args(
-        ["--duration", str(args.duration), "--plant-dt", str(args.plant_dt)])
+        ["--duration", str(args.duration), "--plant-dt", str(args.plant_dt),
+         "--plant-method", args.plant_method])
     params = Params.paper()
     model = HoopPoleModel(params, offline_args.pole_dofs)
     timing = LoopTiming(offline_args.control_period, offline_args.vision_period,
-                        offline_args.plant_dt)
+                        offline_args.plant_dt, offline_args.plant_method)
     q0, nu0 = initial_state(model)
     start = time.perf_counter()
     controller = HoopController(model, config_from_args(offline_args, params))
     print(f"controller design (linearization + periodic Riccati): "
           f"{time.perf_counter() - start:.3f} s")
     steps = max(1, round(timing.control_period / timing.plant_dt))
-    print(f"== {args.duration:.0f} s scenario: plant RK4 at {timing.plant_dt * 1e3:.3f} ms "
-          f"({steps} steps per {timing.control_period * 1e3:.0f} ms tick), contact recorded")
+    method = integration_method(timing.plant_method)
+    evaluations = len(method.b) * steps  # per tick, the first one shared with the contact
+    print(f"== {args.duration:.0f} s scenario: plant {method.name} at "
+          f"{timing.plant_dt * 1e3:.3f} ms ({steps} steps per "
+          f"{timing.control_period * 1e3:.0f} ms tick, {evaluations} evaluations of the "
+          f"dynamics), contact recorded")
     walls = []
     for i in range(args.repeat):
         plant, _ = build_plant("model", model, timing)
@@ -108,7 +117,7 @@ def main() -> None:
           f"interleaved)")
     picks = np.linspace(0, ticks - 2, SAMPLES).astype(int)
     T = timing.control_period
-    plant = ModelPlant(model, timing.plant_dt)
+    plant = ModelPlant(model, timing.plant_dt, method)
     estimator = TruthSampleEstimator(model, T, timing.ticks_per_frame)
 
     def controller_step(k: int) -> Callable[[], object]:
@@ -159,7 +168,7 @@ def main() -> None:
     print("  (the difference: loop bookkeeping and recording, and the pieces running with "
           "cold caches or on a busier core)")
     print(f"  one model.rhs evaluation: {rhs_cost:.1f} us; the plant makes "
-          f"{4 * steps} per tick ({4 * steps * rhs_cost:.0f} us)")
+          f"{evaluations} per tick ({evaluations * rhs_cost:.0f} us)")
 
 
 if __name__ == "__main__":

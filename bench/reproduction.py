@@ -24,7 +24,7 @@ from hoop_core.control.periodic_lqr import controllability_rank, floquet_multipl
 from hoop_core.control.proposition import proposition_3_1, zeta_norm
 from hoop_core.control.zero_dynamics import linearize_zero_dynamics
 from hoop_core.integrate import Trajectory
-from hoop_core.plant import PLANT_DT
+from hoop_core.plant import PLANT_DT, PLANT_METHOD
 from hoop_core.plant_convergence import ERROR_BOUND, REFERENCE_DT, plant_step_errors
 from hoop_core.report.figures import write_figures
 from hoop_core.report.metrics import jsonable, summarize
@@ -33,9 +33,10 @@ from hoop_core.scenario import initial_state
 PARAMS = Params.paper()
 GAMMA_DOT_D = paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h)
 Z_OD = 0.3
-# The convergence study of the plant's RK4 step: steps per 5 ms period 2, 3, 4, 5.
+# The convergence study of the plant's integration, per method: steps per 5 ms period
+# 1, 2, 4 (Dormand-Prince 5th order, the plant's) and 2, 3, 4, 5 (RK4).
 CONVERGENCE_HORIZON = 10.0  # [s]; the error peaks at about 2 s
-PLANT_STEPS = (2.5e-3, PLANT_DT, 1.25e-3, 1e-3)
+PLANT_STEPS = {"dopri5": (5e-3, 2.5e-3, 1.25e-3), "rk4": (2.5e-3, 5e-3 / 3, 1.25e-3, 1e-3)}
 
 
 def run(model: HoopPoleModel, config: ControllerConfig, duration: float,
@@ -156,12 +157,15 @@ def main() -> None:
     results["default"]["phase_drift_26s"] = phase_drift(runs["default"], 26.0)
 
     print("plant step: convergence against a 0.25 ms reference, 10 s")
-    errors = plant_step_errors(model, controller, q0, nu0, CONVERGENCE_HORIZON, PLANT_STEPS)
     results["plant_step_convergence"] = {
         "horizon": CONVERGENCE_HORIZON, "reference_dt": REFERENCE_DT, "plant_dt": PLANT_DT,
-        "bound": ERROR_BOUND,
-        "max_state_error": {f"{dt * 1e3:.4g} ms": error for dt, error in errors.items()},
+        "plant_method": PLANT_METHOD.name, "bound": ERROR_BOUND, "max_state_error": {},
     }
+    for method, steps in PLANT_STEPS.items():
+        errors = plant_step_errors(model, controller, q0, nu0, CONVERGENCE_HORIZON, steps,
+                                   method=method)
+        results["plant_step_convergence"]["max_state_error"][method] = {
+            f"{dt * 1e3:.4g} ms": error for dt, error in errors.items()}
 
     print("7.6: controllability")
     for dofs in ("xyz", "xy_rxry"):

@@ -96,6 +96,7 @@ def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
     assert sim.model.params.l_h == 0.45 == control.model.params.l_h
     assert sim.q0 is None  # the steady orbit, computed by the node
     assert sim.plant_dt == scenario.timing.plant_dt == 1e-3  # the offline arm loop's
+    assert sim.plant_method.name == scenario.timing.plant_method == "rk4"
     assert control.config.backstepping.gamma_dot_d == pytest.approx(scenario.gamma_dot_d)
     assert params["hoop_sim"]["plant"] == params["hoop_control"]["plant"] == "talos_arm"
     with pytest.raises(launch.LaunchError, match="parameter 'physics'"):

@@ -14,8 +14,8 @@ anything starts (exit 2 with the parameter named). The merged result is written 
 <run>/params.yaml and given to every node (``--ros-args --params-file``). With plant
 talos_arm (TALOS's arm holds the pole: `--plant talos_arm`, or `plant` in a config file)
 every node gets the arm scenario's (`--arm-scenario`, default graph.yaml's arm_scenario)
-control_period and vision_period, hoop_sim its plant_dt (1 ms: the offline arm loop's);
-hoop_control takes its spin and targets from it.
+control_period and vision_period, hoop_sim its plant_dt and plant_method (RK4 at 1 ms:
+the offline arm loop's); hoop_control takes its spin and targets from it.
 
 The run folder (default runs/<date>-<time>-<mode>/) receives the bag of every topic
 (bag/, MCAP rosbag2), the nodes' output (logs/<node>.log), params.yaml, summary.json (the
@@ -207,7 +207,8 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
         for node in GRAPH:
             params[node.name]["control_period"] = scenario.control_period
             params[node.name]["vision_period"] = scenario.vision_period
-        sim["plant_dt"] = scenario.timing.plant_dt  # the arm's RK4 step, as offline
+        sim["plant_dt"] = scenario.timing.plant_dt  # the arm's integration, as offline
+        sim["plant_method"] = scenario.timing.plant_method
     if args.duration is not None:
         sim["duration"] = args.duration
     if args.physics is not None:

@@ -8,7 +8,8 @@ estimate, measured pole state), u_k = 0 while the estimator has no estimate yet 
 camera's, until its rate estimates are known: its second frame, unless it was handed a
 prior at t = 0); the plant integrates [t_k, t_k+1] with u_k held; the
 estimator predicts with v_p.
-The plant is the model (RK4) or any `hoop_core.plant.Plant` (MuJoCo's contact world).
+The plant is the model (`hoop_core.plant.ModelPlant`) or any `hoop_core.plant.Plant`
+(MuJoCo's contact world).
 """
 
 from __future__ import annotations
@@ -27,19 +28,22 @@ from hoop_core.estimation.loop_estimators import (
     TruthSampleEstimator,
     hold_output,
 )
-from hoop_core.integrate import COMPLETED, Trajectory
+from hoop_core.integrate import COMPLETED, Trajectory, integration_method
 from hoop_core.model import HoopPoleModel
-from hoop_core.plant import PLANT_DT, ModelPlant, Plant, model_acceleration
+from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant, Plant, model_acceleration
 
 
 @dataclass(frozen=True)
 class LoopTiming:
-    """control_period T [s] (200 Hz), vision_period T_v [s] (50 Hz), plant_dt [s] (RK4
-    of the model plant, `plant.PLANT_DT`: three steps per control period)."""
+    """control_period T [s] (200 Hz), vision_period T_v [s] (50 Hz), plant_dt [s] and
+    plant_method (`hoop_core.integrate.METHODS`): the step and method of the plant's
+    integration (`plant.PLANT_DT`, `plant.PLANT_METHOD`: one Dormand-Prince step per
+    control period)."""
 
     control_period: float = 0.005
     vision_period: float = 0.02
     plant_dt: float = PLANT_DT
+    plant_method: str = PLANT_METHOD.name
 
     def __post_init__(self) -> None:
         for name in ("control_period", "vision_period", "plant_dt"):
@@ -54,6 +58,7 @@ class LoopTiming:
             )
         if self.plant_dt > self.control_period:
             raise ValueError(f"plant_dt ({self.plant_dt} s) exceeds the control period")
+        integration_method(self.plant_method)
 
     @property
     def ticks_per_frame(self) -> int:
@@ -77,8 +82,8 @@ def run_closed_loop(
     estimator: LoopEstimator | None = None,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
-    domain or the controller its own. plant: a model (integrated by RK4 at
-    timing.plant_dt, `ModelPlant`) or a `Plant`. extra holds the RECORDED series per tick,
+    domain or the controller its own. plant: a model (integrated at timing.plant_dt by
+    timing.plant_method, `ModelPlant`) or a `Plant`. extra holds the RECORDED series per tick,
     the plant's diagnostics per tick (by their names) and `wall_time` [s]. contact_*
     (normal force [N], friction ratio) are the model's, from its accelerations, when
     record_contact is set. estimator: the hoop estimator (default TruthSampleEstimator)."""
@@ -86,7 +91,7 @@ def run_closed_loop(
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
     if isinstance(plant, HoopPoleModel):
-        plant = ModelPlant(plant, timing.plant_dt)
+        plant = ModelPlant(plant, timing.plant_dt, integration_method(timing.plant_method))
     model = plant.model
     step = plant.reset(*model.check_state(q0, nu0))
     q, nu = step.q, step.nu

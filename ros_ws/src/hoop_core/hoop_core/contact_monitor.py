@@ -76,20 +76,21 @@ class ContactMonitor:
         input applied from there (`hoop_core.plant.model_acceleration`); the event if a new
         loss of contact starts here, else None."""
         wrench = self.model.contact_wrench(q, nu, nu_dot)
-        self.normal, self.friction_ratio = wrench.normal, wrench.friction_ratio
-        cause = (NORMAL if wrench.normal <= 0.0
-                 else FRICTION if wrench.friction_ratio > self.friction_coefficient else None)
+        normal, friction_ratio = wrench.normal, wrench.friction_ratio
+        self.normal, self.friction_ratio = normal, friction_ratio
+        cause = (NORMAL if normal <= 0.0
+                 else FRICTION if friction_ratio > self.friction_coefficient else None)
         event = self._open
         if cause is None:
             self._open = None
             return None
         if event is not None:
             event.end = t
-            event.normal_min = min(event.normal_min, wrench.normal)
-            event.friction_ratio_max = max(event.friction_ratio_max, wrench.friction_ratio)
+            event.normal_min = min(event.normal_min, normal)
+            event.friction_ratio_max = max(event.friction_ratio_max, friction_ratio)
             return None
-        self._open = ContactLossEvent(start=t, end=t, cause=cause, normal_min=wrench.normal,
-                                      friction_ratio_max=wrench.friction_ratio)
+        self._open = ContactLossEvent(start=t, end=t, cause=cause, normal_min=normal,
+                                      friction_ratio_max=friction_ratio)
         self.events.append(self._open)
         return self._open
 

@@ -1,11 +1,14 @@
-"""Time integration of the reduced hoop-pole dynamics (fixed-step RK4).
+"""Time integration of the reduced hoop-pole dynamics: fixed-step explicit Runge-Kutta.
 
-The state is (q, nu) in SPEC §1 order; the input u is held constant over a step
-(zero-order hold). Times in seconds.
+Two methods (`METHODS`): classical RK4 and the fifth-order solution of Dormand-Prince 5(4)
+(`DOPRI5`, six evaluations per step, no step-size control: the steps are fixed, so the
+embedded error estimate and its seventh stage are not used). The state is (q, nu) in SPEC
+§1 order; the input u is held constant over a step (zero-order hold). Times in seconds.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -17,25 +20,72 @@ from hoop_core.model import HoopPoleModel, check_vector
 COMPLETED = "completed"
 
 
-# Stage states and update of a classical RK4 step as weights on [y, k1, k2, k3, k4]:
-# y + h/2 k1, y + h/2 k2, y + h k3; then y + h/6 (k1 + 2 k2 + 2 k3 + k4).
-_RK4_STATE = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]] * 4)
-_RK4_SLOPES = np.array([
-    [0.0, 0.5, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.5, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 1.0, 0.0],
-    [0.0, 1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
-])
+@dataclass(frozen=True)
+class ButcherTableau:
+    """An explicit Runge-Kutta method of `order`: stage i (i >= 1) is evaluated at
+    y + h sum_j a[i][j] k_j (a[0] is empty: k_1 at y), the step is y + h sum_i b[i] k_i."""
+
+    name: str
+    order: int
+    a: tuple[tuple[float, ...], ...]
+    b: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.b) != len(self.a) or any(len(row) != i for i, row in enumerate(self.a)):
+            raise ValueError(f"{self.name}: a must be strictly lower triangular, b one per stage")
+
+    def weights(self, h: float) -> np.ndarray:
+        """Rows of weights on [y, k_1, ..., k_s]: the states of stages 2..s, then the step
+        (read only; cached per step h: the plant asks for the same few every period)."""
+        return _stage_weights(self, h)
 
 
-class _Rk4Stepper:
-    """Classical Runge-Kutta steps of length h [s] of the stacked state y = [q; nu] (n
-    entries) under a held u, on preallocated buffers: row 0 of `_stages` holds y, rows
-    1-4 the slopes k1..k4, so that each stage's state and the step's update are one
-    product each. model: a `HoopPoleModel` (its rhs writes the slopes in place) or any
+@functools.lru_cache(maxsize=16)  # a few module-level tableaus and steps
+def _stage_weights(method: ButcherTableau, h: float) -> np.ndarray:
+    """`ButcherTableau.weights`."""
+    s = len(method.b)
+    w = np.zeros((s, s + 1))
+    w[:, 0] = 1.0
+    for i, row in enumerate([*method.a[1:], method.b]):
+        w[i, 1 : len(row) + 1] = np.multiply(h, row)
+    w.flags.writeable = False
+    return w
+
+
+RK4 = ButcherTableau("rk4", 4, ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
+                     (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0))
+# Dormand & Prince (1980), the fifth-order weights (those of the FSAL seventh stage).
+DOPRI5 = ButcherTableau(
+    "dopri5", 5,
+    ((),
+     (1 / 5,),
+     (3 / 40, 9 / 40),
+     (44 / 45, -56 / 15, 32 / 9),
+     (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+     (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656)),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+METHODS = {method.name: method for method in (RK4, DOPRI5)}
+
+
+def integration_method(name: str) -> ButcherTableau:
+    """The method of METHODS called name; ValueError naming the choices otherwise."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown integration method {name!r}: one of {sorted(METHODS)}"
+                         ) from None
+
+
+class _RkStepper:
+    """Steps of length h [s] of an explicit Runge-Kutta method of the stacked state
+    y = [q; nu] (n entries) under a held u, on preallocated buffers: row 0 of `_stages`
+    holds y, rows 1..s the slopes, so that each stage's state and the step's update are
+    one product each. model: a `HoopPoleModel` (its rhs writes the slopes in place) or any
     object with rhs(y, u) -> dy/dt (e.g. arm.plant's model with joint friction)."""
 
-    def __init__(self, model: HoopPoleModel, h: float, n: int) -> None:
+    def __init__(self, model: HoopPoleModel, h: float, n: int,
+                 method: ButcherTableau = RK4) -> None:
         if isinstance(model, HoopPoleModel):
             self._f = model.rhs
         else:
@@ -45,8 +95,8 @@ class _Rk4Stepper:
                 out[:] = rhs(y, u)
 
             self._f = in_place
-        self._stages = np.zeros((5, n))
-        self._weights = _RK4_STATE + h * _RK4_SLOPES
+        self._stages = np.zeros((len(method.b) + 1, n))
+        self._weights = method.weights(h)
 
     def step(self, y: np.ndarray, u: np.ndarray, slope: np.ndarray | None = None
              ) -> np.ndarray:
@@ -57,10 +107,9 @@ class _Rk4Stepper:
             f(y, u, stages[1])
         else:
             stages[1] = slope
-        f(w[0].dot(stages), u, stages[2])
-        f(w[1].dot(stages), u, stages[3])
-        f(w[2].dot(stages), u, stages[4])
-        return w[3].dot(stages)
+        for i in range(1, len(w)):
+            f(w[i - 1].dot(stages), u, stages[i + 1])
+        return w[-1].dot(stages)
 
 
 def rk4_step(
@@ -68,11 +117,11 @@ def rk4_step(
 ) -> tuple[np.ndarray, np.ndarray]:
     """One classical Runge-Kutta step of length dt [s] with u held constant."""
     y = np.concatenate([q, nu])
-    y = _Rk4Stepper(model, dt, y.size).step(y, u)
+    y = _RkStepper(model, dt, y.size).step(y, u)
     return y[: model.nq], y[model.nq :]
 
 
-def rk4_advance(
+def rk_advance(
     model: HoopPoleModel,
     q: np.ndarray,
     nu: np.ndarray,
@@ -80,8 +129,10 @@ def rk4_advance(
     duration: float,
     dt: float,
     slope: np.ndarray | None = None,
+    method: ButcherTableau = RK4,
 ) -> tuple[np.ndarray, np.ndarray, str | None]:
-    """Advance by `duration` [s] in RK4 steps of at most dt, u held (one control period).
+    """Advance by `duration` [s] in steps of at most dt of `method`, u held (one control
+    period).
 
     slope: d/dt [q; nu] at the start under u, if the caller has it (`HoopPoleModel.rhs`),
     reused as the first step's first stage.
@@ -91,7 +142,7 @@ def rk4_advance(
     steps = max(1, round(duration / dt))
     nq = model.nq
     y = np.concatenate([q, nu])
-    stepper = _Rk4Stepper(model, duration / steps, y.size)
+    stepper = _RkStepper(model, duration / steps, y.size, method)
     for _ in range(steps):
         y_next = stepper.step(y, u, slope)
         slope = None
@@ -146,7 +197,7 @@ def simulate_passive(
     reason = COMPLETED
     nq = model.nq
     y = np.concatenate([q, nu])
-    stepper = _Rk4Stepper(model, dt, y.size)
+    stepper = _RkStepper(model, dt, y.size)
     for k in range(steps):
         y = stepper.step(y, u)
         q_next, nu_next = y[:nq], y[nq:]

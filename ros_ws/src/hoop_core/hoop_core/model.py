@@ -64,7 +64,8 @@ class ContactWrench:
         """|F_t| / F_n: the friction coefficient the contact needs (inf if F_n <= 0)."""
         if self.normal <= 0.0:
             return math.inf
-        return float(np.linalg.norm(self.tangential)) / self.normal
+        tangential = self.tangential
+        return math.sqrt(tangential.dot(tangential)) / self.normal  # np.linalg.norm's sum
 
 
 def check_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
@@ -201,6 +202,11 @@ class HoopPoleModel:
         self._hoop_joint = self.pin_model.getJointId("gamma")
         self._phi_joint = self.pin_model.getJointId("phi")
         self._theta_joint = self.pin_model.getJointId("theta")
+        # References into pin_data (they follow its updates): the hoop's and phi's
+        # placements and the wrench transmitted to the hoop, for contact_wrench.
+        self._oM_hoop = self.pin_data.oMi[self._hoop_joint]
+        self._oM_phi = self.pin_data.oMi[self._phi_joint]
+        self._f_hoop = self.pin_data.f[self._hoop_joint]
         # Constant part of S (Pinocchio rows, nu columns); the gamma column is filled
         # per state.
         self._S = np.zeros((5 + m, 2 + m))
@@ -366,8 +372,8 @@ class HoopPoleModel:
         # (about the world origin), then to the contact frame (origin at c, axes
         # (x_c, y_c, z_c)): tau_c = tau_o + (o_h - c) x F. Pinocchio's Force accessors are
         # views into the (temporary) Force, hence the copies.
-        world = self.pin_data.oMi[self._hoop_joint].act(self.pin_data.f[self._hoop_joint])
-        at_contact = self.pin_data.oMi[self._phi_joint].actInv(world)
+        world = self._oM_hoop.act(self._f_hoop)
+        at_contact = self._oM_phi.actInv(world)
         f_x, f_y, f_z, n_x, n_y, n_z = at_contact.vector.tolist()
         return ContactWrench(
             normal=f_x,

@@ -1,7 +1,8 @@
 """`hoop-offline`: the paper's §IV simulation without ROS (SPEC §4), figure by figure.
 
-The plant is the model (`--physics model`, RK4) or MuJoCo's contact world
-(`--physics mujoco`: `hoop_core.contact_world.plant.MujocoPlant`, default settings).
+The plant is the model (`--physics model`, `--plant-method` at `--plant-dt`) or MuJoCo's
+contact world (`--physics mujoco`: `hoop_core.contact_world.plant.MujocoPlant`, default
+settings).
 
 Writes into a run folder: timeseries.npz, summary.json, config.json and the PNG figures
 matching the paper's Figs. 2-7.
@@ -31,9 +32,10 @@ from hoop_core.estimation.loop_estimators import (
     estimation_summary,
     make_loop_estimator,
 )
+from hoop_core.integrate import METHODS, integration_method
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import POLE_DOFS, Params
-from hoop_core.plant import PLANT_DT, ModelPlant, Plant
+from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant, Plant
 from hoop_core.report.metrics import jsonable, summarize
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_core.timeseries import save_timeseries
@@ -79,10 +81,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--control-period", type=float, default=0.005, help="T [s]")
     parser.add_argument("--vision-period", type=float, default=0.02, help="T_v [s]")
     parser.add_argument("--plant-dt", type=float, default=PLANT_DT,
-                        help="RK4 step [s] of the model plant (at most; the convergence "
-                             "study of docs/reproduction.md chose 3 steps per period)")
+                        help="integration step [s] of the model plant (at most; the "
+                             "convergence study of docs/reproduction.md chose one "
+                             "Dormand-Prince step per period)")
+    parser.add_argument("--plant-method", choices=sorted(METHODS), default=PLANT_METHOD.name,
+                        help="Runge-Kutta method of the model plant")
     parser.add_argument("--physics", choices=PHYSICS, default="model",
-                        help="plant: the rolling model (RK4) or MuJoCo's contact world")
+                        help="plant: the rolling model (integrated by --plant-method) or "
+                             "MuJoCo's contact world")
     parser.add_argument("--estimator", choices=ESTIMATORS, default="truth_samples",
                         help="hoop estimator: the true state at the vision instants, or the "
                              "emulated camera (PnP, inverse kinematics, delayed-frame filter)")
@@ -119,9 +125,9 @@ def config_from_args(args: argparse.Namespace, params: Params) -> ControllerConf
 
 def build_plant(physics: str, model: HoopPoleModel, timing: LoopTiming) -> tuple[Plant, dict]:
     """The plant named by --physics, and its settings for config.json (the model plant's
-    step is timing.plant_dt)."""
+    step and method are timing.plant_dt and timing.plant_method)."""
     if physics == "model":
-        return ModelPlant(model, timing.plant_dt), {}
+        return ModelPlant(model, timing.plant_dt, integration_method(timing.plant_method)), {}
     from hoop_core.contact_world.plant import MujocoPlant
 
     plant = MujocoPlant(model.params, model.pole_dofs)
@@ -136,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         params = Params.paper()
         model = HoopPoleModel(params, args.pole_dofs)
         config = config_from_args(args, params)
-        timing = LoopTiming(args.control_period, args.vision_period, args.plant_dt)
+        timing = LoopTiming(args.control_period, args.vision_period, args.plant_dt,
+                            args.plant_method)
         q0, nu0 = initial_state(model, parse_assignments(args.init))
         camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
                               drop_rate=args.drop_rate)

@@ -4,7 +4,8 @@ A `Plant` holds its own state: `reset(q, nu)` starts it from a model state (SPEC
 `advance(u, duration)` holds the input u (SPEC §1: forces [N] on the pole's translations,
 torques [N m] conjugate to its angles) for `duration` [s] and returns a `PlantStep`: the
 model state it reaches, why it left its domain (or None) and its per-instant diagnostics.
-Two plants satisfy it: `ModelPlant` (the model `HoopPoleModel` itself, RK4) and
+Two plants satisfy it: `ModelPlant` (the model `HoopPoleModel` itself, integrated by a
+fixed-step Runge-Kutta method of `hoop_core.integrate`) and
 `hoop_core.contact_world.plant.MujocoPlant` (MuJoCo's contact physics).
 """
 
@@ -16,14 +17,16 @@ from typing import Protocol
 
 import numpy as np
 
-from hoop_core.integrate import rk4_advance
+from hoop_core.integrate import DOPRI5, ButcherTableau, rk_advance
 from hoop_core.model import HoopPoleModel, check_vector
 
-# The model plant's RK4 step [s]: three steps per 5 ms control period. Chosen by the
-# convergence study (`hoop_core.plant_convergence`, docs/reproduction.md): on the paper's
-# scenario the state stays within 6.4e-7 of a 0.25 ms reference (the bound is 1e-6;
-# 1 ms: 8.3e-8, 2.5 ms: 3.3e-6).
-PLANT_DT = 0.005 / 3
+# The model plant's method and step [s]: one Dormand-Prince 5th-order step per 5 ms
+# control period (6 evaluations of the dynamics). Chosen by the convergence study
+# (`hoop_core.plant_convergence`, docs/reproduction.md): on the paper's scenario the state
+# stays within 4.1e-8 of a 0.25 ms reference (the bound is 1e-6), where RK4 needs three
+# steps per period (12 evaluations) for 6.4e-7.
+PLANT_METHOD = DOPRI5
+PLANT_DT = 0.005
 
 
 @dataclass(frozen=True)
@@ -60,16 +63,18 @@ class Plant(Protocol):
 
 
 class ModelPlant:
-    """The model as the plant: `rk4_advance` of `HoopPoleModel` in steps of at most dt [s],
-    stopping at the model's validity domain (SPEC §2)."""
+    """The model as the plant: `rk_advance` of `HoopPoleModel` by `method` in steps of at
+    most dt [s], stopping at the model's validity domain (SPEC §2)."""
 
-    def __init__(self, model: HoopPoleModel, dt: float = PLANT_DT) -> None:
+    def __init__(self, model: HoopPoleModel, dt: float = PLANT_DT,
+                 method: ButcherTableau = PLANT_METHOD) -> None:
         if not isinstance(model, HoopPoleModel):
             raise TypeError(f"model must be a HoopPoleModel, got {type(model).__name__}")
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be positive, got {dt}")
         self.model = model
         self.dt = float(dt)
+        self.method = method
         self._state: tuple[np.ndarray, np.ndarray] | None = None
         # (u, d/dt [q; nu]) at the current state, from `acceleration`, for the next advance.
         self._slope: tuple[np.ndarray, np.ndarray] | None = None
@@ -86,7 +91,7 @@ class ModelPlant:
 
     def acceleration(self, u: np.ndarray) -> np.ndarray:
         """nu_dot (`HoopPoleModel.forward_dynamics`, bit for bit) at the current state
-        under u; the next advance holding the same u reuses it as its first RK4 stage."""
+        under u; the next advance holding the same u reuses it as its first stage."""
         if self._state is None:
             raise RuntimeError("reset the plant before asking its acceleration")
         u = check_vector(u, self.model.m, "u")
@@ -95,7 +100,7 @@ class ModelPlant:
         return slope[self.model.nq :].copy()
 
     def advance(self, u: np.ndarray, duration: float) -> PlantStep:
-        """RK4 over `duration` [s] with u held (see `rk4_advance`)."""
+        """Integrate over `duration` [s] with u held (see `rk_advance`)."""
         if self._state is None:
             raise RuntimeError("reset the plant before advancing it")
         u = check_vector(u, self.model.m, "u")
@@ -105,7 +110,8 @@ class ModelPlant:
         if self._slope is not None and (self._slope[0] == u).all():
             slope = self._slope[1]
         self._slope = None
-        q, nu, violation = rk4_advance(self.model, *self._state, u, duration, self.dt, slope)
+        q, nu, violation = rk_advance(self.model, *self._state, u, duration, self.dt, slope,
+                                      self.method)
         self._state = (q, nu)
         return PlantStep(q, nu, violation)
 
@@ -113,7 +119,7 @@ class ModelPlant:
 def model_acceleration(plant: Plant, q: np.ndarray, nu: np.ndarray, u: np.ndarray
                        ) -> np.ndarray:
     """The model's nu_dot at (q, nu), the plant's current state, under u: a ModelPlant's
-    `acceleration` (its next advance reuses it as the first RK4 stage, so asking costs
+    `acceleration` (its next advance reuses it as the first stage, so asking costs
     nothing extra) or the model's forward dynamics."""
     if isinstance(plant, ModelPlant):
         return plant.acceleration(u)

@@ -1,9 +1,11 @@
-"""Convergence study of the model plant's RK4 step (the choice of `plant.PLANT_DT`).
+"""Convergence study of the model plant's integration (the choice of `plant.PLANT_DT` and
+`plant.PLANT_METHOD`).
 
 The offline closed loop (`run_closed_loop`, model plant, controller sampled with
-zero-order hold) is run at several plant steps and compared tick by tick with the same
-loop at a fine reference step: the error of a step is the largest deviation of any
-coordinate of [q; nu] (SPEC §1 order, SI units: m, rad, m/s, rad/s) at any control tick.
+zero-order hold) is run at several plant steps of one Runge-Kutta method and compared
+tick by tick with the same loop at a fine reference step (same method): the error of a
+step is the largest deviation of any coordinate of [q; nu] (SPEC §1 order, SI units: m,
+rad, m/s, rad/s) at any control tick.
 The issue's criterion for the plant step: an error under 1e-6 against a 0.25 ms reference.
 """
 
@@ -40,11 +42,16 @@ def plant_step_errors(
     plant_dts: Iterable[float],
     timing: LoopTiming | None = None,
     reference_dt: float = REFERENCE_DT,
+    method: str | None = None,
 ) -> dict[float, float]:
     """`state_error` of the loop over `horizon` [s] from (q0, nu0) at each plant step [s]
-    against the loop at reference_dt; timing gives the other periods. Raises
-    RuntimeError if a run stops early (the errors would compare different horizons)."""
+    against the loop at reference_dt, integrated by `method` (a name of
+    `hoop_core.integrate.METHODS`; default timing's); timing gives the other periods.
+    Raises RuntimeError if a run stops early (the errors would compare different
+    horizons)."""
     timing = timing or LoopTiming()
+    if method is not None:
+        timing = dataclasses.replace(timing, plant_method=method)
 
     def run(dt: float) -> Trajectory:
         trajectory = run_closed_loop(model, controller, q0, nu0, horizon,

@@ -77,12 +77,14 @@ def test_without_null_space_the_pole_diverges(tmp_path_factory: pytest.TempPathF
     assert s["nullspace"] is False
     assert s["stop_reason"] != "completed" or s["pole_xy_abs_max"] > 5.0
     # The divergence is exponential (SPEC §7.3), so the instant and state at which the run
-    # stops depend on the plant step (1.70 s at 0.5 ms, 1.97 s at 1 ms, 2.44 s at 5/3 ms,
-    # past 3 s at 0.25 ms): compare the excursion after 1 s with its early size instead.
+    # stops depend on the plant's integration (RK4: 1.70 s at 0.5 ms, 1.97 s at 1 ms,
+    # 2.44 s at 5/3 ms, past 3 s at 0.25 ms; Dormand-Prince at 5 ms: 1.38 s): compare the
+    # pole's excursion over the run with its size over the first 0.1 s (0.15), and with
+    # the bounds the working controller keeps (|x|, |y| <= 1 m, |alpha| <= 1 rad).
     run, _ = load_timeseries(out / "timeseries.npz")
-    early = np.abs(run.q[(run.t > 0.2) & (run.t < 0.4), 5:]).max()
-    late = np.abs(run.q[run.t > 1.0, 5:]).max()
-    assert late > 10 * early
+    early = np.abs(run.q[run.t < 0.1, 5:]).max()
+    assert np.abs(run.q[:, 5:]).max() > 10 * early
+    assert np.abs(run.q[:, 5:7]).max() > 1.0 and np.abs(run.q[:, 7:]).max() > 1.0
 
 
 @pytest.mark.parametrize(

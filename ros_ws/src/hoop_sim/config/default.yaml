@@ -4,8 +4,9 @@
 # node loads this file.
 /**:
   ros__parameters:
-    physics: model              # model (rolling model, RK4) | mujoco (contact world)
-    plant_dt: 0.0016666666666666668  # s, RK4 step (at most control_period): hoop_core.plant.PLANT_DT
+    physics: model              # model (rolling model) | mujoco (contact world)
+    plant_dt: 0.005             # s, integration step (at most; at most control_period): hoop_core.plant.PLANT_DT
+    plant_method: dopri5        # dopri5 (Dormand-Prince 5th order) | rk4: hoop_core.plant.PLANT_METHOD
     duration: 30.0              # s of sim time; 0 = until stopped
     command_timeout: 10.0       # s (wall), lockstep: wait for the command of a tick
     initial_state: ""           # NAME=VALUE overrides of the paper's initial state (SPEC section 4)

@@ -7,8 +7,8 @@ Publishes at every control tick k (sim time t_k = k T, stamps exact in ns):
 centre of mass and orientation in `world`, for the vision node's occlusion),
 /hoop/markers (every marker_period), then /clock = t_k. Applies /pole/effort_cmd (u on
 the joint names of q_p) over [t_k, t_k+1] with u held: the plant is
-hoop_core.plant.ModelPlant (the model, RK4 steps of at most plant_dt), as in
-hoop_core.closed_loop.
+hoop_core.plant.ModelPlant (the model, integrated by plant_method in steps of at most
+plant_dt), as in hoop_core.closed_loop.
 
 With `plant: talos_arm` the plant is hoop_core.arm.plant.ArmTorquePlant: TALOS's left arm
 carrying the real pole and the hoop (the coupled model), driven by the joint torques of
@@ -102,7 +102,7 @@ from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.plant import ArmTorquePlant, JointFriction
 from hoop_core.contact_monitor import ON_CONTACT_LOSS, ContactMonitor
 from hoop_core.contact_world.plant import MujocoPlant
-from hoop_core.integrate import COMPLETED
+from hoop_core.integrate import COMPLETED, METHODS, ButcherTableau, integration_method
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
 from hoop_core.plant import ModelPlant, PlantStep, model_acceleration
@@ -119,7 +119,7 @@ _JITTER_HISTOGRAM_NS = 50_000_000  # tick period jitter counted within +-50 ms
 _WAIT_HISTOGRAM_NS = 100_000_000  # lockstep command waits counted up to 100 ms
 
 PHYSICS_SPEC = ParamSpec("physics", Parameter.Type.STRING,
-                         "model: the rolling model (RK4); mujoco: the contact world "
+                         "model: the rolling model (plant_method); mujoco: the contact world "
                          "(hoop_core.contact_world, friction, slip and contact loss)",
                          choices=PHYSICS)
 INITIAL_STATE_SPEC = ParamSpec(
@@ -127,7 +127,11 @@ INITIAL_STATE_SPEC = ParamSpec(
     "overrides NAME=VALUE (space separated) of the paper's initial state (SPEC section 4); "
     "names: gamma psi z_o theta phi, the pole coordinates, gamma_dot psi_dot, <pole>_dot")
 PLANT_DT_SPEC = ParamSpec("plant_dt", Parameter.Type.DOUBLE,
-                          "RK4 step of the plant (at most control_period)", "s", 1e-6, 1.0)
+                          "integration step of the plant (at most; at most control_period)",
+                          "s", 1e-6, 1.0)
+PLANT_METHOD_SPEC = ParamSpec("plant_method", Parameter.Type.STRING,
+                              "Runge-Kutta method of the plant's integration "
+                              "(hoop_core.integrate)", choices=tuple(sorted(METHODS)))
 ARM_PLANT_SPECS = (
     ParamSpec("joint_damping", Parameter.Type.DOUBLE,
               "plant talos_arm: viscous friction of each arm joint", "N m s/rad", 0.0, 10.0),
@@ -151,6 +155,7 @@ SPECS = (
     POLE_DOFS_SPEC,
     CONTROL_PERIOD_SPEC,
     PLANT_DT_SPEC,
+    PLANT_METHOD_SPEC,
     ParamSpec("duration", Parameter.Type.DOUBLE, "sim time to run, 0 = until stopped", "s",
               0.0, 1e6),
     REAL_TIME_FACTOR_SPEC,
@@ -200,6 +205,7 @@ class SimSettings:
     control_period: float
     period_ns: int
     plant_dt: float
+    plant_method: ButcherTableau
     n_ticks: int | None  # None: until stopped
     real_time_factor: float
     command_timeout: float
@@ -245,7 +251,7 @@ class SimSettings:
         return cls(
             mode=values["mode"], physics=values["physics"], model=model, q0=q0, nu0=nu0,
             control_period=T, period_ns=ns,
-            plant_dt=values["plant_dt"],
+            plant_dt=values["plant_dt"], plant_method=integration_method(values["plant_method"]),
             n_ticks=round(duration / T) if duration > 0.0 else None,
             real_time_factor=values["real_time_factor"],
             command_timeout=values["command_timeout"],
@@ -263,7 +269,7 @@ class SimNode(GraphNode):
         super().__init__(NODE_NAME, SPECS)
         self.settings = s = SimSettings.from_params(self.params)
         if s.arm is None:
-            self.plant = (ModelPlant(s.model, s.plant_dt) if s.physics == "model"
+            self.plant = (ModelPlant(s.model, s.plant_dt, s.plant_method) if s.physics == "model"
                           else MujocoPlant(s.model.params, s.model.pole_dofs))
             step = self.plant.reset(s.q0, s.nu0)
             self._command_topic = POLE_EFFORT_CMD
@@ -317,7 +323,8 @@ class SimNode(GraphNode):
         started = time.perf_counter()
         setup = arm.setup
         plant = ArmTorquePlant(setup.scenario.params, setup.make_arm(), self.settings.plant_dt,
-                               arm.friction, arm.wrench_noise, arm.wrench_seed)
+                               arm.friction, arm.wrench_noise, arm.wrench_seed,
+                               self.settings.plant_method)
         step = plant.reset(*setup.orbit_start(plant.arm))
         self.get_logger().info(
             f"talos_arm: scenario {setup.scenario.name}, grasp {setup.grasp}, pole "

@@ -49,7 +49,9 @@ class ArmScenario:
     spin: factor on the paper's theta_dot_d = 4 pi rad/s (gamma_dot_d = spin 4 pi r_p / l_h,
     and the initial gamma_dot scaled alike: the paper's 0.8 rad/s at spin 1, l_h 0.3);
     l_h: hoop radius [m] (the rest of Table I unchanged); control_period and
-    vision_period [s] of the loop; z_od: the hoop's target height [m].
+    vision_period [s] of the loop; z_od: the hoop's target height [m]; plant_dt [s] and
+    plant_method: the plants' integration step (at most; at most the control period) and
+    Runge-Kutta method (`hoop_core.integrate.METHODS`).
     """
 
     name: str
@@ -58,6 +60,8 @@ class ArmScenario:
     control_period: float = 0.005
     vision_period: float = 0.02
     z_od: float = 0.3
+    plant_dt: float = 1e-3
+    plant_method: str = "rk4"
 
     @property
     def params(self) -> Params:
@@ -71,9 +75,10 @@ class ArmScenario:
 
     @property
     def timing(self) -> LoopTiming:
-        """The loop's periods (plant RK4 at 1 ms or the control period if shorter)."""
+        """The loop's periods and the plants' integration (plant_dt or the control period
+        if shorter)."""
         return LoopTiming(self.control_period, self.vision_period,
-                          min(1e-3, self.control_period))
+                          min(self.plant_dt, self.control_period), self.plant_method)
 
     def controller_config(self) -> ControllerConfig:
         """The working (`default`) controller for this scenario's targets."""

@@ -37,7 +37,7 @@ import pinocchio as pin
 from hoop_core.arm.feasibility import ArmMotion, Feasibility, feasibility
 from hoop_core.arm.inertia_shaping import InertiaShapingController
 from hoop_core.arm.talos import MODEL_INDEX, PoleState, TalosArm, rates_to_twist
-from hoop_core.integrate import rk4_advance
+from hoop_core.integrate import RK4, ButcherTableau, rk_advance
 from hoop_core.model import HoopPoleModel, check_vector
 from hoop_core.params import Params
 from hoop_core.plant import PlantStep
@@ -201,7 +201,7 @@ class JointFriction:
 
 class _WithFriction:
     """The coupled model with the joints' friction in its right-hand side: what
-    `rk4_advance` integrates (rhs, nq, nv, geometric_violation)."""
+    `rk_advance` integrates (rhs, nq, nv, geometric_violation)."""
 
     def __init__(self, model: HoopPoleModel, friction: JointFriction) -> None:
         self.nq, self.nv = model.nq, model.nv
@@ -224,10 +224,11 @@ class ArmTorquePlant:
     phi, 7 joint angles], nu = [gamma_dot, psi_dot, 7 joint rates], u = 7 torques [N m]).
 
     params: the scenario's (the hoop; the pole is replaced by the arm's real one,
-    `real_pole_params`); arm: the arm holding the real pole; dt [s]: the RK4 step;
-    friction: joint friction (default none); wrench_noise: standard deviations of the
-    Gaussian noise on the F/T reading's force [N] and moment [N m] components (default
-    none), drawn from numpy's default_rng(seed), restarted at each reset.
+    `real_pole_params`); arm: the arm holding the real pole; dt [s] and method: the step
+    and the Runge-Kutta method of the integration (`hoop_core.integrate`); friction:
+    joint friction (default none); wrench_noise: standard deviations of the Gaussian noise
+    on the F/T reading's force [N] and moment [N m] components (default none), drawn from
+    numpy's default_rng(seed), restarted at each reset.
 
     Per advance: the torques saturated at the effort limits (counted: `steps`,
     `saturated_steps`, `saturated_joint_steps`, `peak_effort_ratio` of the commands),
@@ -244,7 +245,8 @@ class ArmTorquePlant:
 
     def __init__(self, params: Params, arm: TalosArm, dt: float = 1e-3,
                  friction: JointFriction | None = None,
-                 wrench_noise: tuple[float, float] = (0.0, 0.0), seed: int = 0) -> None:
+                 wrench_noise: tuple[float, float] = (0.0, 0.0), seed: int = 0,
+                 method: ButcherTableau = RK4) -> None:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be positive, got {dt}")
         noise = np.asarray(wrench_noise, dtype=float)
@@ -254,6 +256,7 @@ class ArmTorquePlant:
         self.arm = arm
         self.model = HoopPoleModel(real_pole_params(params, arm), ArmCarrier(arm))
         self.dt = float(dt)
+        self.method = method
         self.friction = friction or JointFriction()
         self._integrated = (_WithFriction(self.model, self.friction) if self.friction.active
                             else self.model)
@@ -323,8 +326,8 @@ class ArmTorquePlant:
         if saturated.any():
             self.saturated_steps += 1
             self.saturated_joint_steps += saturated
-        q_next, nu_next, violation = rk4_advance(self._integrated, q, nu, applied, duration,
-                                                 self.dt)
+        q_next, nu_next, violation = rk_advance(self._integrated, q, nu, applied, duration,
+                                                self.dt, method=self.method)
         if violation is None:
             violation = joint_limit_violation(self.arm, q_next[5:], nu_next[2:])
             if violation is not None:  # keep the last state inside the limits
@@ -394,8 +397,9 @@ class ArmPlant:
 
     params: the hoop and the apparent pole (Table I's 10 kg, the controller's model
     `self.model`, xy_rxry); shaping: the inertia-shaping controller of the arm that holds
-    the real pole (its `arm`); dt [s]: the RK4 step of the torque plant
-    `self.torque_plant` (an `ArmTorquePlant`; its coupled model is `self.coupled`).
+    the real pole (its `arm`); dt [s] and method: the integration step and method of the
+    torque plant `self.torque_plant` (an `ArmTorquePlant`; its coupled model is
+    `self.coupled`).
 
     Per advance the shaping turns u and the torque plant's F/T reading (the hoop's wrench
     for the accelerations under the torque held up to that instant, one sample old; at
@@ -407,12 +411,12 @@ class ArmPlant:
     |tau_command| / limit) and arm_saturated_joints (how many the shaping saturated).
     """
 
-    def __init__(self, params: Params, shaping: InertiaShapingController, dt: float = 1e-3
-                 ) -> None:
+    def __init__(self, params: Params, shaping: InertiaShapingController, dt: float = 1e-3,
+                 method: ButcherTableau = RK4) -> None:
         self.shaping = shaping
         self.arm = shaping.arm
         self.model = HoopPoleModel(params, "xy_rxry")
-        self.torque_plant = ArmTorquePlant(params, self.arm, dt)
+        self.torque_plant = ArmTorquePlant(params, self.arm, dt, method=method)
         self.coupled = self.torque_plant.model
         self.dt = self.torque_plant.dt
         self._stopped: str | None = None  # the violation that stopped the plant

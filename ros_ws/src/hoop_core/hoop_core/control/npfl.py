@@ -35,7 +35,7 @@ def projector(T_h: np.ndarray) -> Projector:
 
     Raises ValueError if T_h is not of rank 2 (the system is not strongly coupled there).
     """
-    a, b, c, d = T_h.dot(T_h.T).ravel().tolist()
+    (a, b), (c, d) = T_h.dot(T_h.T).tolist()
     det = a * d - b * c
     if not det > 1e-14 * (a * d + 1e-300):
         raise ValueError(f"T_h is rank deficient (det(T_h T_h^T) = {det:.3e}): no NPFL here")
