@@ -118,9 +118,12 @@ class ModelPlant:
 
 def model_acceleration(plant: Plant, q: np.ndarray, nu: np.ndarray, u: np.ndarray
                        ) -> np.ndarray:
-    """The model's nu_dot at (q, nu), the plant's current state, under u: a ModelPlant's
-    `acceleration` (its next advance reuses it as the first stage, so asking costs
-    nothing extra) or the model's forward dynamics."""
-    if isinstance(plant, ModelPlant):
-        return plant.acceleration(u)
+    """The model's nu_dot at (q, nu), the plant's current state, under u: the plant's own
+    `acceleration(u)` when it has one (a ModelPlant: its next advance reuses it as the
+    first stage, so asking costs nothing extra; TALOS's torque plant: under the torques
+    as it applies them, saturated, with the joint friction), else the model's forward
+    dynamics."""
+    acceleration = getattr(plant, "acceleration", None)
+    if acceleration is not None:
+        return acceleration(u)
     return plant.model.forward_dynamics(q, nu, u)

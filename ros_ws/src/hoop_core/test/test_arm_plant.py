@@ -35,6 +35,7 @@ from hoop_core.arm.plant import (
 from hoop_core.arm.talos import PoleMount, TalosArm, grasp_offset
 from hoop_core.integrate import simulate_passive
 from hoop_core.kinematics import contact_frame, hoop_rotation_in_pole
+from hoop_core.plant import model_acceleration
 
 SCENARIO = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
 
@@ -326,6 +327,25 @@ def test_torque_plant_saturates_counts_and_stops_at_a_joint_limit(
     q_out[5 + 6] = arm.upper[6] + 0.01
     with pytest.raises(ValueError, match="arm_left_7_joint"):
         plant.reset(q_out, arm_start[1])
+
+
+def test_acceleration_is_under_the_torques_the_plant_applies(
+        arm: TalosArm, arm_start: tuple[np.ndarray, np.ndarray]) -> None:
+    """The contact-loss check's acceleration (model_acceleration) on the torque plant is
+    that under the saturated torques plus the joint friction, not under the command."""
+    q, nu = arm_start
+    tau = arm.gravity_torque(q[5:])
+    tau[0] = 3.0 * arm.effort_limit[0]
+    saturated = np.clip(tau, -arm.effort_limit, arm.effort_limit)
+    friction = JointFriction(damping=0.5, coulomb=0.05)
+    for plant_friction, held in ((JointFriction(), saturated),
+                                 (friction, saturated + friction.torque(nu[2:]))):
+        plant = ArmTorquePlant(SCENARIO.params, arm, friction=plant_friction)
+        plant.reset(q, nu)
+        nu_dot = model_acceleration(plant, q, nu, tau)
+        np.testing.assert_allclose(nu_dot, plant.model.forward_dynamics(q, nu, held),
+                                   rtol=1e-12, atol=1e-12)
+        assert not np.allclose(nu_dot, plant.model.forward_dynamics(q, nu, tau))
 
 
 def test_joint_friction_does_the_work_it_should(

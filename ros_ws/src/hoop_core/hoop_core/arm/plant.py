@@ -307,6 +307,16 @@ class ArmTorquePlant:
         return PlantStep(q, nu, None, dict(zip(TORQUE_DIAGNOSTICS, (self.contact_normal, 0.0),
                                                strict=True)))
 
+    def acceleration(self, tau: np.ndarray) -> np.ndarray:
+        """nu_dot (9) [SI] at the current state under the joint torques tau (7) [N m] as
+        the plant applies them: saturated at the effort limits, plus the joint friction
+        (what the contact-loss check of `hoop_core.plant.model_acceleration` needs)."""
+        q, nu = self.state
+        tau = check_vector(tau, self.arm.nq, "tau")
+        limit = self.arm.effort_limit
+        y = np.concatenate([q, nu])
+        return self._integrated.rhs(y, np.clip(tau, -limit, limit))[self.model.nq :]
+
     def advance(self, tau: np.ndarray, duration: float) -> PlantStep:
         """Hold the torques tau (7) [N m], saturated, over `duration` [s]; on leaving the
         model's domain or a joint limit the step's violation says which (q, nu: the last
