@@ -50,7 +50,7 @@ def run(tmp_path_factory, launch):
     """The shared 3 s lockstep run."""
     result = launch(tmp_path_factory.mktemp("replay_report") / "run", "--duration",
                     str(DURATION), "--mode", "lockstep",
-                    "--estimator", "truth_samples")  # hoop-regression replays truth only
+                    "--estimator", "truth_samples")  # (camera, arm: test_regression.py)
     assert result.returncode == 0, result.stdout + result.stderr
     return result
 
@@ -161,8 +161,11 @@ def test_regression_identical(run, tmp_path):
                             "--json", str(out)])
     result = json.loads(out.read_text())
     assert code == 0 and result["identical"], result
-    assert result["max_abs_diff"] == 0.0
-    assert result["compared"] == result["recorded"] == round(DURATION / T) + 1
+    assert result["inputs"] == [POLE_JOINT_STATES, HOOP_CONTACT_STATE_TRUTH]
+    assert list(result["commands"]) == [POLE_EFFORT_CMD]
+    pole = result["commands"][POLE_EFFORT_CMD]
+    assert pole["max_abs_diff"] == 0.0
+    assert pole["compared"] == pole["recorded"] == round(DURATION / T) + 1
 
 
 def test_regression_detects_changed_parameter(run, tmp_path):
@@ -171,8 +174,9 @@ def test_regression_detects_changed_parameter(run, tmp_path):
                             str(fresh_domain_id()), "--json", str(out)])
     result = json.loads(out.read_text())
     assert code == 1 and not result["identical"]
-    assert result["max_abs_diff"] > 0.0
-    assert result["first_difference_ns"] is not None
+    pole = result["commands"][POLE_EFFORT_CMD]
+    assert pole["max_abs_diff"] > 0.0
+    assert pole["first_difference_ns"] is not None
 
 
 def _replay(run, domain: int, *args: str) -> subprocess.CompletedProcess:
