@@ -12,13 +12,15 @@ scenario run by hoop-launch, and the per-tick cost of the arm's parts.
     (default 25 s): hoop_sim's
     real-time factor while ticking (goal >= 1), the hoop objectives of summary.json, per
     joint the peak |tau| / limit, |qdot| / limit and the least margin to a position limit,
-    the saturation counts, the manipulability range, and the start-up (the steady orbit
-    computed by hoop_sim) from hoop_sim's log;
+    the saturation counts, the manipulability range, the start-up (the steady orbit
+    computed by hoop_sim) from hoop_sim's log, and the CPU time of each process of the
+    graph (user + system, from /proc sampled every 0.2 s: [s] and [ms] per 5 ms tick of
+    sim time; the 2 cores are shared, so a node's CPU per tick is what it costs);
   * optionally (--realtime-duration S > 0) the same graph paced at 1x: held ticks (the
     plant integrated without a fresh command) and late commands.
 
 Run: .venv/bin/python bench/bench_arm_graph.py [--duration 25] [--realtime-duration 0]
-     [--estimator camera|truth_samples] [--out DIR]
+     [--estimator camera|truth_samples] [--out DIR] [--domain ID]
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -93,18 +96,71 @@ def core_timings(repeat: int = 3) -> None:
               f"{goal_text}")
 
 
-def launch(out: Path, domain_id: int, estimator: str, *args: str) -> tuple[dict, float]:
-    """Run hoop-launch; (summary.json, wall time of the launch [s])."""
+def _process_cpu(pid: int) -> tuple[str, float] | None:
+    """(name, user + system CPU time [s]) of a process from /proc: its `python -m`
+    module, or None if it is gone or not a Python module process."""
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    if b"-m" not in argv[:-1]:
+        return None
+    name = argv[argv.index(b"-m") + 1].decode()
+    return name, (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _children(pid: int) -> list[int]:
+    """The direct children of a process (/proc/PID/task/*/children)."""
+    found: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            found += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return found
+
+
+def launch(out: Path, domain_id: int, estimator: str, *args: str
+           ) -> tuple[dict, float, dict[str, float]]:
+    """Run hoop-launch; (summary.json, wall time of the launch [s], CPU time [s] per
+    process: the launcher and its node processes by module, sampled every 0.2 s)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     started = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "hoop_bringup.launch", "--quiet", "--out",
-                           str(out), "--plant", "talos_arm", "--estimator", estimator,
-                           *args], env=env, capture_output=True, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "hoop_bringup.launch", "--quiet", "--out",
+                             str(out), "--plant", "talos_arm", "--estimator", estimator,
+                             *args], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    cpu: dict[str, float] = {}
+
+    def sample() -> None:
+        while proc.poll() is None:
+            for pid in (proc.pid, *_children(proc.pid)):
+                figures = _process_cpu(pid)
+                if figures is not None:
+                    cpu[figures[0]] = max(cpu.get(figures[0], 0.0), figures[1])
+            time.sleep(0.2)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    stdout, stderr = proc.communicate()
     wall = time.perf_counter() - started
+    sampler.join()
     if proc.returncode != 0:
-        sys.exit(f"hoop-launch failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
-    return json.loads((out / "summary.json").read_text()), wall
+        sys.exit(f"hoop-launch failed ({proc.returncode}):\n{stdout}\n{stderr}")
+    return json.loads((out / "summary.json").read_text()), wall, cpu
+
+
+def print_cpu(cpu: dict[str, float], wall: float, sim_time: float, period: float) -> None:
+    """CPU time per process [s], per tick of sim time [ms] and as a share of the wall
+    time of the launch."""
+    ticks = sim_time / period
+    print(f"  CPU per process over the launch ({wall:.1f} s wall, {ticks:.0f} ticks; "
+          f"start-up included): " + "; ".join(
+              f"{name.split('.')[-1]} {seconds:.1f} s = {1e3 * seconds / ticks:.2f} ms/tick "
+              f"({100 * seconds / wall:.0f} %)" for name, seconds in
+              sorted(cpu.items(), key=lambda item: -item[1])))
 
 
 def startup_seconds(out: Path) -> str:
@@ -149,21 +205,27 @@ def main() -> None:
     parser.add_argument("--realtime-duration", type=float, default=0.0)
     parser.add_argument("--estimator", choices=("camera", "truth_samples"), default="camera")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--domain", type=int, default=None,
+                        help="ROS_DOMAIN_ID of the lockstep graph (the realtime one's is "
+                             "the next; default 150 + pid % 50)")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="bench_arm_graph_"))
-    domain = 150 + os.getpid() % 50
+    domain = args.domain if args.domain is not None else 150 + os.getpid() % 50
+    setup = ArmSetup.named(DEFAULT_ARM_SCENARIO)
     print(f"core, along a 2 s offline run of {DEFAULT_ARM_SCENARIO}:")
     core_timings()
     print(f"lockstep graph, {DEFAULT_ARM_SCENARIO}, estimator {args.estimator}, "
           f"{args.duration:g} s of sim time "
           f"(run folders in {out}):")
-    summary, wall = launch(out / "lockstep", domain, args.estimator, "--mode", "lockstep",
-                           "--duration", str(args.duration))
+    summary, wall, cpu = launch(out / "lockstep", domain, args.estimator, "--mode",
+                                "lockstep", "--duration", str(args.duration))
     print_graph(summary, wall, out / "lockstep")
+    print_cpu(cpu, wall, args.duration, setup.scenario.control_period)
     if args.realtime_duration > 0.0:
         print(f"realtime graph at 1x, {args.realtime_duration:g} s:")
-        summary, wall = launch(out / "realtime", domain + 1, args.estimator, "--mode",
-                               "realtime", "--duration", str(args.realtime_duration))
+        summary, wall, cpu = launch(out / "realtime", domain + 1, args.estimator, "--mode",
+                                    "realtime", "--duration", str(args.realtime_duration))
+        print_cpu(cpu, wall, args.realtime_duration, setup.scenario.control_period)
         periods = max(summary["timer_periods"], 1)
         print(f"  held ticks {summary['held_ticks']:.0f} of {periods:.0f} "
               f"({100 * summary['held_ticks'] / periods:.2f} %), late commands "

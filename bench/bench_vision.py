@@ -1,7 +1,9 @@
 """Benchmarks of the vision emulation and the hoop state filter (issue #6): PnP time per
-frame, q_c measurement and filter step times, and the estimation errors against the truth
-over the default closed-loop run (camera 50 Hz, pixel noise, latency), at every 200 Hz
-control tick.
+frame (warm-started from the previous frame's pose, from the pose the last two frames
+predict as the sensor does, `sensor.predicted_pose`, and cold from the homography), q_c
+measurement (inverse kinematics with its analytic Jacobian) and filter step times, and
+the estimation errors against the truth over the default closed-loop run (camera 50 Hz,
+pixel noise, latency), at every 200 Hz control tick.
 
 Run: .venv/bin/python bench/bench_vision.py [--duration 10] [--noise 0.5] [--latency 0.01]
 """
@@ -24,6 +26,7 @@ from hoop_core.estimation.inverse_kinematics import contact_measurement
 from hoop_core.scenario import initial_state
 from hoop_core.vision.camera import FiducialLayout, HoopCameraEmulator, PinholeCamera
 from hoop_core.vision.pnp import solve_pnp
+from hoop_core.vision.sensor import predicted_pose
 
 # Frames are slow: fewer calls per batch than the core benchmarks.
 median_us = functools.partial(bench_core.median_us, repeat=5, number=200)
@@ -61,8 +64,13 @@ def main() -> None:
     R_wh, o_h = model.hoop_pose_world(q)
     R_wp, o_p = model.pole_pose_world(q)
     frame = emulator.observe(R_wh, o_h, R_wp, o_p, np.random.default_rng(1))
-    previous = model.hoop_pose_world(run.q[len(run.t) // 2 - 4])  # the pose a frame earlier
-    pose = solve_pnp(frame.pixels, frame.ids, camera, layout, previous, args.noise)
+    mid = len(run.t) // 2
+    previous = model.hoop_pose_world(run.q[mid - 4])  # the pose a frame earlier
+    predicted = predicted_pose([(run.t[k], *model.hoop_pose_world(run.q[k]))
+                                for k in (mid - 8, mid - 4)], run.t[mid])
+    pose = solve_pnp(frame.pixels, frame.ids, camera, layout, predicted, args.noise)
+    iterations = solve_pnp(frame.pixels, frame.ids, camera, layout, previous,
+                           args.noise).iterations
     meas = contact_measurement(pose.R_wh, pose.o_h, pose.covariance, R_wp, o_p, params)
     print(f"== timings ({len(frame.ids)} fiducials visible)")
     print(f"observe (projection, occlusion, noise): "
@@ -70,6 +78,10 @@ def main() -> None:
     warm = median_us(lambda: solve_pnp(frame.pixels, frame.ids, camera, layout, previous,
                                        args.noise))
     print(f"PnP warm-started from the previous frame: {warm:8.1f} us "
+          f"({iterations} iterations)")
+    ahead = median_us(lambda: solve_pnp(frame.pixels, frame.ids, camera, layout, predicted,
+                                        args.noise))
+    print(f"PnP warm-started from the predicted pose (the sensor's): {ahead:8.1f} us "
           f"({pose.iterations} iterations)")
     cold = median_us(lambda: solve_pnp(frame.pixels, frame.ids, camera, layout))
     print(f"PnP from the homography (no warm start):  {cold:8.1f} us")
@@ -80,9 +92,10 @@ def main() -> None:
     bench_filter.update(0.0, meas.q_c, meas.covariance)
     clock = [0.0]
 
-    def tick() -> None:
+    def tick() -> None:  # the prediction is computed when read, as every tick reads it
         bench_filter.predict(clock[0], 0.005, np.zeros(2))
         clock[0] += 0.005
+        _ = bench_filter.state
 
     predict = median_us(tick, number=2000)
     print(f"filter predict (one 5 ms tick): {predict:8.1f} us")
@@ -91,6 +104,7 @@ def main() -> None:
         for _ in range(4):
             tick()
         bench_filter.update(clock[0] - args.latency, meas.q_c, meas.covariance)
+        _ = bench_filter.state
 
     late = median_us(late_update, number=200) - 4.0 * predict
     print(f"filter update {args.latency * 1e3:.0f} ms late (fuse + re-propagate): "

@@ -18,9 +18,13 @@ from hoop_core.control.controller import ControllerConfig, HoopController, paper
 from hoop_core.estimation.camera_replay import contact_error, replay_camera
 from hoop_core.estimation.hoop_filter import HoopFilter, HoopFilterConfig
 from hoop_core.estimation.inverse_kinematics import (
+    ANGLE_INDICES,
     contact_from_hoop_pose,
+    contact_in_pole_frame,
+    contact_jacobian,
     contact_measurement,
     contact_rates_from_twist,
+    wrap_angle,
 )
 from hoop_core.integrate import Trajectory
 from hoop_core.kinematics import contact_frame, hoop_rotation_in_pole, pole_pose, rolling_rates
@@ -126,6 +130,35 @@ def test_rates_from_twist_match_finite_differences_of_the_forward_kinematics() -
         np.testing.assert_allclose(rates, [gamma_dot, psi_dot], atol=1e-7)
     with pytest.raises(ValueError, match="w_rel_p must have shape"):
         contact_rates_from_twist(q_c, np.zeros(2), PARAMS)
+
+
+def test_contact_jacobian_matches_central_differences() -> None:
+    """The analytic d [q_c; residual] / d pose equals central differences (step 1e-6 of
+    the pose perturbation: truncation ~1e-12, rounding ~1e-10) to 1e-7, on and off the
+    contact manifold, for any pole pose; q_c and the residual are those of
+    contact_in_pole_frame, bit for bit."""
+    rng = np.random.default_rng(7)
+    h = 1e-6
+    for trial in range(100):
+        q_c = random_contact(rng)
+        R_wh, o_h, R_wp, o_p = world_poses(q_c, rng.uniform(-0.5, 0.5, 6), "full")
+        R, o = R_wp.T @ R_wh, R_wp.T @ (o_h - o_p)
+        if trial % 2:  # off the manifold, as a noisy measured pose is
+            R, o = perturb_pose(R, o, rng.normal(size=6) * 3e-3)
+        q, residual, jacobian = contact_jacobian(R, o, PARAMS)
+        q_ref, residual_ref = contact_in_pole_frame(R, o, PARAMS)
+        assert np.array_equal(q, q_ref) and residual == residual_ref
+        numeric = np.empty((6, 6))
+        for i in range(6):
+            delta = np.zeros(6)
+            delta[i] = h
+            plus = np.append(*contact_in_pole_frame(*perturb_pose(R, o, delta), PARAMS))
+            minus = np.append(*contact_in_pole_frame(*perturb_pose(R, o, -delta), PARAMS))
+            diff = plus - minus
+            diff[list(ANGLE_INDICES)] = wrap_angle(diff[list(ANGLE_INDICES)])
+            numeric[:, i] = diff / (2.0 * h)
+        np.testing.assert_allclose(jacobian, numeric, rtol=0.0, atol=1e-7)
+        assert np.abs(jacobian).max() > 0.1  # not a vacuous comparison
 
 
 def test_contact_measurement_covariance_is_consistent() -> None:
@@ -235,8 +268,9 @@ def test_first_measurement_initializes_in_the_past() -> None:
 
 def test_a_prior_initializes_the_filter_and_counts_as_fused() -> None:
     """initialize: the prior is the estimate at its time (age 0, not stale), a frame of
-    that instant updates it, a callable hoop acceleration is evaluated per propagation;
-    bad priors and a prior after a measurement are refused."""
+    that instant updates it, a callable hoop acceleration is evaluated per propagation,
+    lazily (once the state is read, from the start it then has); bad priors and a prior
+    after a measurement are refused."""
     f = HoopFilter(PARAMS)
     x = np.concatenate([_measurement(0), [0.8, 0.1]])
     P = np.diag([1e-6] * 5 + [1e-4] * 2)
@@ -250,9 +284,15 @@ def test_a_prior_initializes_the_filter_and_counts_as_fused() -> None:
     np.testing.assert_array_equal(f.state, x)
     starts = []
     f.predict(0.0, T, lambda state, dt: starts.append((state.copy(), dt)) or np.zeros(2))
+    assert not starts  # nothing read yet
+    predicted = f.state
     assert len(starts) == 1 and np.array_equal(starts[0][0], x) and starts[0][1] == T
+    np.testing.assert_array_equal(f.state, predicted)
+    assert len(starts) == 1  # computed once
     assert f.update(0.0, x[:5] + 1e-4, R5)  # the prior's instant: repropagated from it
-    assert len(starts) == 2 and f.nu_h[0] == pytest.approx(0.8, abs=1e-3)
+    assert len(starts) == 1 and f.nu_h[0] == pytest.approx(0.8, abs=1e-3)
+    assert len(starts) == 2 and starts[1][1] == T
+    assert not np.array_equal(starts[1][0], x) and np.array_equal(starts[1][0][5:], x[5:])
     with pytest.raises(ValueError, match="already has an estimate"):
         f.initialize(T, x, P)
 

@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from hoop_core import HoopPoleModel, Params
+from hoop_core.kinematics import rolling_rates
 from hoop_core.vision.camera import (
     CameraIntrinsics,
     Cylinder,
@@ -18,7 +19,8 @@ from hoop_core.vision.camera import (
     PinholeCamera,
     look_at,
 )
-from hoop_core.vision.pnp import perturb_pose, solve_pnp
+from hoop_core.vision.pnp import perturb_pose, so3_exp, so3_log, solve_pnp
+from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor, predicted_pose
 
 PARAMS = Params.paper()
 CAMERA = PinholeCamera.default()
@@ -211,3 +213,70 @@ def test_pnp_failures_are_reported() -> None:
         solve_pnp(pixels[:4], LAYOUT.ids[:5], CAMERA, LAYOUT)
     with pytest.raises(ValueError, match="non-finite"):
         solve_pnp(np.full((4, 2), np.nan), LAYOUT.ids[:4], CAMERA, LAYOUT)
+
+
+def test_so3_log_inverts_so3_exp() -> None:
+    """Round trip over all angles, including near 0 and near pi (the axis branch)."""
+    rng = np.random.default_rng(8)
+    for angle in (0.0, 1e-10, 1e-5, 0.3, 2.0, math.pi - 1e-3, math.pi - 1e-6):
+        axis = rng.normal(size=3)
+        rotvec = angle * axis / np.linalg.norm(axis)
+        back = so3_log(so3_exp(rotvec))
+        np.testing.assert_allclose(so3_exp(back), so3_exp(rotvec), atol=1e-9)
+        np.testing.assert_allclose(back, rotvec, atol=1e-9 if angle < 3.0 else 1e-5)
+
+
+def test_predicted_pose_is_exact_for_a_screw_motion() -> None:
+    """A constant screw motion (rotation about a fixed axis through c, translation along
+    it) is extrapolated exactly; unequal spacing, or one pose, gives the last pose."""
+    axis = np.array([0.3, -0.2, 0.9]) / np.linalg.norm([0.3, -0.2, 0.9])
+    c, R_start, o_start = np.array([0.1, 0.2, 0.0]), so3_exp(np.array([0.2, 0.1, 1.0])), \
+        np.array([0.4, 0.0, 0.3])
+
+    def pose(t: float) -> tuple[float, np.ndarray, np.ndarray]:
+        D = so3_exp(20.0 * t * axis)
+        return t, D @ R_start, c + D @ (o_start - c) + 0.5 * t * axis
+
+    _, R_2, o_2 = pose(0.04)
+    R, o = predicted_pose([pose(0.0), pose(0.02)], 0.04)
+    np.testing.assert_allclose(R, R_2, atol=1e-12)
+    np.testing.assert_allclose(o, o_2, atol=1e-12)
+    assert np.abs(R.T @ R - np.eye(3)).max() < 1e-14
+    for poses, t in (([pose(0.0), pose(0.02)], 0.06), ([pose(0.02)], 0.04)):
+        R, o = predicted_pose(poses, t)
+        assert np.array_equal(R, poses[-1][1]) and np.array_equal(o, poses[-1][2])
+    assert predicted_pose([], 0.0) is None
+
+
+def test_sensor_warm_start_converges_to_the_cold_solution() -> None:
+    """Along a rolling hoop (theta_dot 20 rad/s, constraints (3)-(5), the pole wobbling) the
+    sensor's predicted warm start needs fewer iterations than the previous pose and
+    lands on the solution PnP finds from the homography, frame after frame (one that
+    drifted off the rotations, or into a wrong minimum, would not)."""
+    emulator = CameraConfig(pixel_noise=0.5).emulator(PARAMS)
+    sensor = CameraPoseSensor(emulator, np.random.default_rng(9))
+    draws = np.random.default_rng(9)  # the same frames: observe draws alike per call
+    q0 = np.array([0.0, 0.03, 0.25, 0.0, -0.05, 0.0, -0.02, 0.0, 0.05])
+    theta_rate, z_o_rate, phi_rate = rolling_rates(q0[1], q0[4], PARAMS.l_h, PARAMS.r_p)
+    gamma_dot = 20.0 / theta_rate
+    rates = gamma_dot * np.array([1.0, 0.0, z_o_rate, theta_rate, phi_rate, 0, 0, 0, 0])
+    history, iterations = [], []
+    for k in range(150):
+        t = 0.02 * k
+        state = q0 + rates * t
+        state[5], state[7] = 0.02 * math.sin(3.0 * t), 0.05 * math.cos(3.0 * t)  # the pole
+        poses = hoop_and_pole(state)
+        frame = sensor.frame(*poses, t)
+        observation = emulator.observe(*poses, draws)
+        assert frame.ok, frame.message
+        warm = solve_pnp(observation.pixels, observation.ids, CAMERA, LAYOUT,
+                         predicted_pose(history, t), 0.5)
+        cold = solve_pnp(observation.pixels, observation.ids, CAMERA, LAYOUT, None, 0.5)
+        assert np.array_equal(warm.o_h, frame.o_h)  # what the sensor did
+        assert np.abs(pose_error(frame.R_wh, frame.o_h, cold.R_wh, cold.o_h)).max() < 1e-9
+        plain = solve_pnp(observation.pixels, observation.ids, CAMERA, LAYOUT,
+                          history[-1][1:] if history else None, 0.5)
+        history = [*history[-1:], (t, frame.R_wh, frame.o_h)]
+        iterations.append((warm.iterations, plain.iterations))
+    warm_mean, plain_mean = np.mean(iterations[2:], axis=0)
+    assert warm_mean < plain_mean - 1.0, (warm_mean, plain_mean)  # 4.0 and 6.25 iterations

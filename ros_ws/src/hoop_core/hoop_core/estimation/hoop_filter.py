@@ -22,6 +22,10 @@ initial_nu_h +- initial_nu_h_std), unless `initialize` gave it a prior state fir
 A measurement arrives late (latency ~10 ms): the filter keeps the states, covariances
 and inputs of the last `history` seconds, applies the update at the exposure time
 (splitting the control period that contains it) and re-propagates to the present.
+Propagation is lazy: every kept estimate is its predecessor's propagated over the
+predecessor's period, computed when it is needed (the state is read, or a measurement
+is fused at it or after it), so that a prediction superseded by a late measurement
+before anyone read it is never computed.
 """
 
 from __future__ import annotations
@@ -86,8 +90,9 @@ class HoopFilterConfig:
 
 @dataclass
 class _Node:
-    """The estimate at time t [s] (x, P; None before the first measurement) and the input
-    v_p held from t for dt [s] (None for the present, the last node)."""
+    """The estimate at time t [s] (x, P; None before the first measurement or until it
+    is computed) and the input v_p held from t for dt [s] (None for the present, the
+    last node)."""
 
     t: float
     x: np.ndarray | None
@@ -107,6 +112,8 @@ class HoopFilter:
         self._qc = np.diag(np.concatenate([np.square(self.config.coordinate_noise_density),
                                            np.square(self.config.accel_noise_density)]))
         self._nodes: list[_Node] = []
+        self._current = 0  # the first nodes whose estimates are computed (module docstring)
+        self._initialized = False
         self._last_stamp: float | None = None  # latest measurement stamp received
         self._last_accepted: float | None = None  # latest measurement stamp fused
         self.rejected_count = 0  # measurements older than the history
@@ -122,11 +129,12 @@ class HoopFilter:
     @property
     def initialized(self) -> bool:
         """True once a measurement has been fused."""
-        return bool(self._nodes) and self._nodes[-1].x is not None
+        return self._initialized
 
     def _head(self) -> _Node:
         if not self.initialized:
             raise RuntimeError("no hoop measurement fused yet: the estimate is undefined")
+        self._settle(len(self._nodes) - 1)
         return self._nodes[-1]
 
     @property
@@ -192,11 +200,12 @@ class HoopFilter:
             v_p = check_vector(v_p(node.x, dt), 2, "hoop acceleration")
         return self._step(node.x, node.P, v_p, dt)
 
-    def _repropagate(self, start: int) -> None:
-        """Recompute the estimates after node `start` from its (new) estimate."""
-        for i in range(start, len(self._nodes) - 1):
-            node = self._nodes[i]
-            self._nodes[i + 1].x, self._nodes[i + 1].P = self._propagate(node, node.dt)
+    def _settle(self, last: int) -> None:
+        """Compute the estimates of the nodes up to index `last` that are not."""
+        for i in range(self._current, last + 1):
+            node = self._nodes[i - 1]
+            self._nodes[i].x, self._nodes[i].P = self._propagate(node, node.dt)
+        self._current = max(self._current, last + 1)
 
     # ---- inputs --------------------------------------------------------------------
     def initialize(self, t: float, x: np.ndarray, P: np.ndarray) -> None:
@@ -220,6 +229,8 @@ class HoopFilter:
             raise ValueError(f"initialize at t = {t:.6f} s but the filter is at "
                              f"{self._nodes[-1].t:.6f} s")
         self._nodes = [_Node(t, x, P.copy())]
+        self._current = 1
+        self._initialized = True
         self._last_accepted = t
 
     def predict(self, t: float, dt: float, v_p: np.ndarray | HoopAcceleration) -> None:
@@ -238,16 +249,23 @@ class HoopFilter:
         if not callable(v_p):
             v_p = check_vector(v_p, 2, "v_p").copy()
         if not self._nodes:
-            self._nodes.append(_Node(t, None, None))
+            self._start(t)
         head = self._nodes[-1]
         if abs(t - head.t) > _STAMP_EPS:
             raise ValueError(f"predict from t = {t:.6f} s but the filter is at {head.t:.6f} s: "
                              "each call must start where the previous one ended")
         head.v_p, head.dt = v_p, dt
-        self._nodes.append(_Node(t + dt, *self._propagate(head, dt)))
+        self._nodes.append(_Node(t + dt, None, None))  # computed when needed (_settle)
         horizon = self._nodes[-1].t - self.config.history - _STAMP_EPS
         while len(self._nodes) > 1 and self._nodes[1].t <= horizon:
+            self._settle(1)
             self._nodes.pop(0)
+            self._current -= 1
+
+    def _start(self, t: float) -> None:
+        """The first node, at time t [s], before any estimate."""
+        self._nodes.append(_Node(t, None, None))
+        self._current = 1
 
     def update(self, t_exposure: float, q_c_meas: np.ndarray, R_meas: np.ndarray) -> bool:
         """Fuse the measurement q_c_meas (5,) [rad, m] of covariance R_meas (5, 5), exposed
@@ -272,7 +290,7 @@ class HoopFilter:
         except np.linalg.LinAlgError:
             raise ValueError("R_meas is not positive definite") from None
         if not self._nodes:
-            self._nodes.append(_Node(t_exposure, None, None))
+            self._start(t_exposure)
         if t_exposure > self.time + _STAMP_EPS:
             raise ValueError(f"measurement stamped {t_exposure:.6f} s is in the future of the "
                              f"filter time {self.time:.6f} s")
@@ -292,6 +310,7 @@ class HoopFilter:
             node.P[:5, :5] = R
             node.P[5:, 5:] = np.diag(np.square(self.config.initial_nu_h_std))
             self.last_nis = math.nan
+            self._initialized = True
         else:
             innovation = z - node.x[:5]
             innovation[_ANGLES] = wrap_angle(innovation[_ANGLES])
@@ -307,15 +326,17 @@ class HoopFilter:
             joseph[:, :5] -= gain
             P = joseph @ node.P @ joseph.T + gain @ R @ gain.T
             node.P = 0.5 * (P + P.T)
-        self._repropagate(i)
+        self._current = i + 1  # the later estimates follow from the new one
         self._last_accepted = t_exposure
         return True
 
     def _node_at(self, t: float) -> int:
-        """Index of a node at time t [s], splitting the period that contains t if needed."""
+        """Index of a node at time t [s] with its estimate computed, splitting the period
+        that contains t if needed (the later estimates then follow from the split)."""
         i = len(self._nodes) - 1
         while self._nodes[i].t > t + _STAMP_EPS:
             i -= 1
+        self._settle(i)
         node = self._nodes[i]
         if abs(node.t - t) <= _STAMP_EPS:
             return i
@@ -323,4 +344,5 @@ class HoopFilter:
         split = _Node(t, *self._propagate(node, lead), v_p=node.v_p, dt=node.dt - lead)
         node.dt = lead
         self._nodes.insert(i + 1, split)
+        self._current = i + 2
         return i + 1

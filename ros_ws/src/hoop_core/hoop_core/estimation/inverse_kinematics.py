@@ -31,7 +31,6 @@ import numpy as np
 from hoop_core.kinematics import contact_frame
 from hoop_core.model import check_vector
 from hoop_core.params import Params
-from hoop_core.vision.pnp import perturb_pose
 
 ANGLE_INDICES = (0, 1, 3, 4)  # gamma, psi, theta, phi in q_c: wrapped; z_o is a length
 _N_SAMPLES = 64  # ring samples for the global minimum of rho before Newton
@@ -92,15 +91,38 @@ def _nearest_ring_angle(o: np.ndarray, e1: np.ndarray, e2: np.ndarray, l_h: floa
     )
 
 
-def contact_in_pole_frame(
-    R_ph: np.ndarray, o_ph: np.ndarray, params: Params
-) -> tuple[np.ndarray, float]:
-    """(q_c, residual) for the hoop pose (R_ph, o_ph) in the pole frame, without the
-    contact tolerance check: residual = rho - r_p [m] (distance of the ring's point nearest
-    the pole axis minus the pole radius; 0 for a contact configuration).
+@dataclass(frozen=True)
+class _Contact:
+    """The construction of the module docstring (steps 1-4) for a hoop pose (R_ph, o_ph)
+    in the pole frame: a [rad] the ring angle of the contact point c [m] (radial = cos a
+    x_h + sin a y_h = -u, the unit vector from the centre to c; gamma = -a), rho [m] the
+    distance of c to the pole axis, and the unit vectors x_c, e_theta, y_c, z_c."""
 
-    Raises ValueError if the ring does not encircle the pole axis.
-    """
+    R_ph: np.ndarray
+    a: float
+    radial: np.ndarray
+    c: np.ndarray
+    rho: float
+    x_c: np.ndarray
+    e_theta: np.ndarray
+    y_c: np.ndarray
+    z_c: np.ndarray
+
+    def coordinates(self, r_p: float) -> tuple[np.ndarray, float]:
+        """(q_c, rho - r_p [m]) (steps 2-4)."""
+        c, radial, u, y_c = self.c, self.radial, -self.radial, self.y_c
+        e1, z_h = self.R_ph[:, 0], self.R_ph[:, 2]
+        phi = math.atan2(-y_c[2], y_c @ self.e_theta)
+        psi = math.atan2(u @ self.z_c, -(u @ self.x_c))
+        # x_h = cos(gamma) x0 + sin(gamma) z_h x x0 with x0 = -u = radial.
+        gamma = math.atan2(e1 @ _cross(z_h, radial), e1 @ radial)
+        theta = math.atan2(c[1], c[0])
+        return np.array([gamma, psi, c[2], theta, phi]), self.rho - r_p
+
+
+def _contact(R_ph: np.ndarray, o_ph: np.ndarray, params: Params) -> _Contact:
+    """The construction for the hoop pose (R_ph, o_ph) in the pole frame; ValueError if
+    the ring does not encircle the pole axis."""
     z_h = R_ph[:, 2]
     l_h = params.l_h
     if abs(z_h[2]) < 1e-12:
@@ -117,17 +139,84 @@ def contact_in_pole_frame(
     radial = math.cos(a) * R_ph[:, 0] + math.sin(a) * R_ph[:, 1]  # centre -> c, = -u
     c = o_ph + l_h * radial
     rho = math.hypot(c[0], c[1])
-    theta = math.atan2(c[1], c[0])
     x_c = np.array([c[0] / rho, c[1] / rho, 0.0])
     e_theta = np.array([-x_c[1], x_c[0], 0.0])
-    u = -radial
-    y_c = _cross(z_h, u)
-    z_c = _cross(x_c, y_c)
-    phi = math.atan2(-(y_c @ _E_Z), y_c @ e_theta)
-    psi = math.atan2(u @ z_c, -(u @ x_c))
-    # x_h = cos(gamma) x0 + sin(gamma) z_h x x0 with x0 = -u = radial.
-    gamma = math.atan2(R_ph[:, 0] @ _cross(z_h, radial), R_ph[:, 0] @ radial)
-    return np.array([gamma, psi, c[2], theta, phi]), rho - params.r_p
+    y_c = _cross(z_h, -radial)
+    return _Contact(R_ph, a, radial, c, rho, x_c, e_theta, y_c, _cross(x_c, y_c))
+
+
+def contact_in_pole_frame(
+    R_ph: np.ndarray, o_ph: np.ndarray, params: Params
+) -> tuple[np.ndarray, float]:
+    """(q_c, residual) for the hoop pose (R_ph, o_ph) in the pole frame, without the
+    contact tolerance check: residual = rho - r_p [m] (distance of the ring's point nearest
+    the pole axis minus the pole radius; 0 for a contact configuration).
+
+    Raises ValueError if the ring does not encircle the pole axis.
+    """
+    return _contact(R_ph, o_ph, params).coordinates(params.r_p)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]_x (3, 3): [v]_x w = v x w."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _atan2_rate(y: float, x: float, dy: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    """d atan2(y, x) from the derivatives dy, dx (6,)."""
+    return (x * dy - y * dx) / (x * x + y * y)
+
+
+def contact_jacobian(
+    R_ph: np.ndarray, o_ph: np.ndarray, params: Params
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """(q_c, residual, J) of `contact_in_pole_frame` with its Jacobian J (6, 6) = d [q_c;
+    residual] / d delta, delta = (translation [m], rotation vector [rad]) of the hoop pose
+    in pole-frame axes (o_ph + delta[:3], exp([delta[3:]]_x) R_ph: the convention of
+    `hoop_core.vision.pnp.perturb_pose` in the pole frame).
+
+    Analytic, by the chain rule through the construction; the contact angle a moves with
+    the pose by the implicit function theorem on g(a) = f'(a) / 2 = (P p) . (l_h P t) = 0,
+    p = o + l_h r(a) the ring point, r = cos a e1 + sin a e2, t = dr/da and P the
+    projection onto the pole's xy plane: da = -(dg / d delta) / (dg / da).
+    """
+    k = _contact(R_ph, o_ph, params)
+    l_h = params.l_h
+    e1, e2, z_h = R_ph[:, 0], R_ph[:, 1], R_ph[:, 2]
+    r, x_c, e_theta, y_c, z_c = k.radial, k.x_c, k.e_theta, k.y_c, k.z_c
+    u = -r
+    t = math.cos(k.a) * e2 - math.sin(k.a) * e1
+    Pt = np.array([t[0], t[1], 0.0])
+    Pp = np.array([k.c[0], k.c[1], 0.0])
+    # A vector's derivative is (3, 6): the columns d/d delta_i; d(w x v)/dw = -[v]_x.
+    eye_zero = np.hstack([np.eye(3), np.zeros((3, 3))])
+
+    def rotated(v: np.ndarray) -> np.ndarray:
+        """d v / d delta of a vector carried by the hoop's rotation."""
+        return np.hstack([np.zeros((3, 3)), -_skew(v)])
+
+    g_a = l_h * (Pt @ t) - Pp @ r  # (dg/da) / l_h > 0 at the minimum of rho
+    g_delta = np.concatenate([Pt, l_h * _cross(r, Pt) + _cross(t, Pp)])  # (dg/d delta) / l_h
+    da = -g_delta / g_a
+    d_radial = rotated(r) + np.outer(t, da)
+    dc = eye_zero + l_h * d_radial
+    d_rho = x_c @ dc
+    d_theta = e_theta @ dc / k.rho
+    dx_c = np.outer(e_theta, d_theta)
+    de_theta = -np.outer(x_c, d_theta)
+    du = -d_radial
+    dz_h = rotated(z_h)
+    dy_c = _skew(z_h) @ du - _skew(u) @ dz_h
+    dz_c = _skew(x_c) @ dy_c - _skew(y_c) @ dx_c
+    d_phi = _atan2_rate(-y_c[2], y_c @ e_theta, -dy_c[2], e_theta @ dy_c + y_c @ de_theta)
+    d_psi = _atan2_rate(u @ z_c, -(u @ x_c), z_c @ du + u @ dz_c, -(x_c @ du + u @ dx_c))
+    zh_r = _cross(z_h, r)
+    de1 = rotated(e1)
+    d_gamma = _atan2_rate(
+        e1 @ zh_r, e1 @ r,
+        zh_r @ de1 + e1 @ (_skew(z_h) @ d_radial - _skew(r) @ dz_h), r @ de1 + e1 @ d_radial)
+    q_c, residual = k.coordinates(params.r_p)
+    return q_c, residual, np.vstack([d_gamma, d_psi, dc[2], d_theta, d_phi, d_rho])
 
 
 def _unwrap(q_c: np.ndarray, reference: np.ndarray | None) -> np.ndarray:
@@ -233,14 +322,13 @@ def contact_measurement(
     params: Params,
     tol: float = 0.02,
     reference: np.ndarray | None = None,
-    step: float = 1e-6,
 ) -> ContactMeasurement:
     """q_c and its covariance from a measured hoop pose with covariance Sigma (6, 6).
 
     pose_covariance: ROS PoseWithCovariance order (x, y, z, rot x, rot y, rot z), world
     frame, as `hoop_core.vision.pnp.perturb_pose` defines it. J = d [q_c; residual] / d pose
-    by central differences of step [m, rad] of `contact_in_pole_frame`, C = J Sigma J^T.
-    The true pose is a contact configuration (residual 0), so q_c is conditioned on it:
+    (`contact_jacobian`, analytic, turned to world axes), C = J Sigma J^T. The true pose is
+    a contact configuration (residual 0), so q_c is conditioned on it:
     q_c = q_c0 - C_qr residual / C_rr, covariance C_qq - C_qr C_rq / C_rr (the linearized
     minimum-variance projection onto the contact manifold; q_c0 is the radial projection
     of `contact_from_hoop_pose`). tol [m] is the largest distance residual accepted (a
@@ -250,23 +338,11 @@ def contact_measurement(
     if sigma.shape != (6, 6) or not np.isfinite(sigma).all():
         raise ValueError(f"pose_covariance must be a finite (6, 6) array, got {sigma.shape}")
     R_ph, o_ph = _pose_in_pole(R_wh, o_h, R_wp, o_p)
-    q_c, residual = contact_in_pole_frame(R_ph, o_ph, params)
+    q_c, residual, jacobian = contact_jacobian(R_ph, o_ph, params)
     _check_contact(q_c, residual, params, tol)
-    R_wp = np.asarray(R_wp, dtype=float)
-    o_p = np.asarray(o_p, dtype=float)
-    jacobian = np.empty((6, 6))
-    for i in range(6):
-        delta = np.zeros(6)
-        delta[i] = step
-        sides = []
-        for sign in (1.0, -1.0):
-            R, o = perturb_pose(np.asarray(R_wh, dtype=float), np.asarray(o_h, dtype=float),
-                                sign * delta)
-            q, r = contact_in_pole_frame(R_wp.T @ R, R_wp.T @ (o - o_p), params)
-            sides.append(np.append(q, r))
-        diff = sides[0] - sides[1]
-        diff[list(ANGLE_INDICES)] = wrap_angle(diff[list(ANGLE_INDICES)])
-        jacobian[:, i] = diff / (2.0 * step)
+    # World-axes perturbations are R_wp^T of them in the pole frame (both halves).
+    R_pw = np.asarray(R_wp, dtype=float).T
+    jacobian = np.hstack([jacobian[:, :3] @ R_pw, jacobian[:, 3:] @ R_pw])
     C = jacobian @ sigma @ jacobian.T
     c_qr, c_rr = C[:5, 5], C[5, 5]
     q_c = q_c - c_qr * (residual / c_rr)

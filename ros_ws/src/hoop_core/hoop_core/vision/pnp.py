@@ -36,6 +36,23 @@ def so3_exp(rotvec: np.ndarray) -> np.ndarray:
     return np.eye(3) + math.sin(angle) / angle * K + (1.0 - math.cos(angle)) / angle**2 * K @ K
 
 
+def so3_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] of a rotation matrix, angle in [0, pi] (so3_exp's inverse)."""
+    cos = min(max(0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0), -1.0), 1.0)
+    angle = math.acos(cos)
+    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-8:
+        return vee  # sin(angle) axis to first order
+    if angle < math.pi - 1e-4:
+        return angle / math.sin(angle) * vee
+    # Near pi, the axis a from the symmetric part (R + R^T) / 2 = cos I + (1 - cos) a a^T,
+    # its sign from vee = sin(angle) a.
+    outer = (0.5 * (R + R.T) - cos * np.eye(3)) / (1.0 - cos)
+    i = int(np.argmax(np.diag(outer)))
+    axis = outer[:, i] / math.sqrt(outer[i, i])
+    return angle * (axis if axis @ vee >= 0.0 else -axis)
+
+
 def perturb_pose(
     R: np.ndarray, o: np.ndarray, delta: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -134,7 +151,8 @@ def solve_pnp(
     initial: a previous pose (R_wh, o_h) to warm-start from; without it, the homography of
     the visible ring points (at least 4 needed). pixel_sigma [px]: the pixel noise for the
     covariance; None estimates it from the residuals, sqrt(SSR / (2k - 6)). Converged
-    when an LM step is below step_tol in both its translation [m] and rotation [rad] parts.
+    when an LM step is below step_tol in both its translation [m] and rotation [rad] parts
+    (that last step is not taken; `iterations` counts it).
     Raises ValueError on malformed input (shapes, non-finite pixels, unknown ids).
     """
     pixels = np.asarray(pixels, dtype=float)
@@ -166,7 +184,11 @@ def solve_pnp(
         normal = jacobian.T @ jacobian
         gradient = jacobian.T @ residual
         step = -np.linalg.solve(normal + damping * np.diag(np.diag(normal)), gradient)
-        small = max(abs(step[:3]).max(), abs(step[3:]).max()) < step_tol
+        # A step below step_tol ends the iterations without being taken: the pose would
+        # move by less than the tolerance.
+        converged = max(abs(step[:3]).max(), abs(step[3:]).max()) < step_tol
+        if converged:
+            break
         R_new, o_new = perturb_pose(R, o, step)
         res_new, jac_new, depth_new = _residual_and_jacobian(camera, R_new, o_new, points_h,
                                                              pixels)
@@ -177,7 +199,6 @@ def solve_pnp(
             damping = max(0.1 * damping, 1e-12)
         else:
             damping *= 10.0
-        converged = small
     if not converged:
         return PnpResult(False, f"did not converge in {max_iterations} iterations "
                                 f"(RMS reprojection error {math.sqrt(cost / n):.3g} px)", n,

@@ -1,5 +1,5 @@
 """The vision sensor, frame by frame: the emulated camera frame of the true hoop and pole
-poses, then PnP warm-started from the previous frame's pose (issue #6).
+poses, then PnP warm-started from the pose the previous frames predict (issue #6).
 
 One call per exposure (every vision period); what comes out is what the vision node
 publishes on /hoop/pose_estimate: the hoop pose in the world with its PnP covariance, or
@@ -23,7 +23,7 @@ from hoop_core.vision.camera import (
     PinholeCamera,
     look_at,
 )
-from hoop_core.vision.pnp import solve_pnp
+from hoop_core.vision.pnp import so3_exp, so3_log, solve_pnp
 
 OK, DROPPED, PNP_FAILED = "ok", "dropped", "pnp_failed"
 # [px]: the smallest pixel sigma of the PnP covariance, so that a noise-free camera still
@@ -85,16 +85,35 @@ class PoseFrame:
         return self.status == OK
 
 
+def predicted_pose(poses: list[tuple[float, np.ndarray, np.ndarray]], t: float
+                   ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The PnP warm start at exposure t [s] from the last successful poses (t_i, R_wh,
+    o_h) [s, -, m] (oldest first): the last one moved on by the motion between the last
+    two, R_2 = D R_1 and o_2 = o_1 + D (o_1 - o_0) with D = R_1 R_0^T (exact for a
+    constant screw motion, which a steady hoop orbit nearly is over a frame period), when
+    they are a frame period apart and t one more period on; else the last pose as it is
+    (None without any). D is rebuilt from its rotation vector, an exact rotation: the
+    product itself would pass its rounding on, doubled, from frame to frame."""
+    if not poses:
+        return None
+    t_1, R_1, o_1 = poses[-1]
+    if len(poses) < 2 or not math.isclose(t - t_1, t_1 - poses[-2][0], rel_tol=1e-6):
+        return R_1, o_1
+    _, R_0, o_0 = poses[-2]
+    D = so3_exp(so3_log(R_1 @ R_0.T))
+    return D @ R_1, o_1 + D @ (o_1 - o_0)
+
+
 class CameraPoseSensor:
     """The emulator (camera, fiducials, pole occlusion, pixel noise, drops) and PnP with
-    the pixel noise (at least MIN_PIXEL_SIGMA) as its sigma, warm-started from the last
-    successful frame (from the homography after a failure or at the first frame).
-    Counters: frames, dropped, pnp_failures."""
+    the pixel noise (at least MIN_PIXEL_SIGMA) as its sigma, warm-started from the pose
+    the last two successful frames predict (`predicted_pose`; from the homography after
+    a failure or at the first frame). Counters: frames, dropped, pnp_failures."""
 
     def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator) -> None:
         self.emulator = emulator
         self.rng = rng
-        self._previous: tuple[np.ndarray, np.ndarray] | None = None
+        self._poses: list[tuple[float, np.ndarray, np.ndarray]] = []  # the last two OK
         self.frames = self.dropped = self.pnp_failures = 0
 
     def frame(self, R_wh: np.ndarray, o_h: np.ndarray, R_wp: np.ndarray, o_p: np.ndarray,
@@ -108,13 +127,13 @@ class CameraPoseSensor:
             self.dropped += 1
             return PoseFrame(DROPPED, t_exposure, message="frame dropped")
         pose = solve_pnp(observation.pixels, observation.ids, emulator.camera, emulator.layout,
-                         self._previous,
+                         predicted_pose(self._poses, t_exposure),
                          max(emulator.pixel_noise, MIN_PIXEL_SIGMA))
         visible = len(observation.ids)
         if not pose.success:
             self.pnp_failures += 1
-            self._previous = None
+            self._poses = []
             return PoseFrame(PNP_FAILED, t_exposure, visible, pose.message)
-        self._previous = (pose.R_wh, pose.o_h)
+        self._poses = [*self._poses[-1:], (t_exposure, pose.R_wh, pose.o_h)]
         return PoseFrame(OK, t_exposure, visible, pose.message, pose.R_wh, pose.o_h,
                          pose.covariance)
