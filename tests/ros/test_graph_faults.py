@@ -26,6 +26,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hoop_bringup.bag.reader import bag_info
+from hoop_bringup.launch import merged_parameters
 from hoop_bringup.run_data import GraphRun
 from hoop_control.msg_conv import (
     CLOCK,
@@ -35,6 +36,7 @@ from hoop_control.msg_conv import (
     joint_state,
     stamp_ns,
 )
+from hoop_control.node_support import parse_subscriber_counts
 from hoop_control.testing import GraphPeer, fresh_domain_id, graph_env
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.contact_monitor import ContactMonitor
@@ -110,7 +112,13 @@ def test_bad_messages_are_dropped_and_the_run_is_unchanged(tmp_path, launch_comm
     injector = threading.Thread(target=_inject, args=(peer, model.pole_names, stop))
     injector.start()
     out = tmp_path / "run"
-    config = config_file(tmp_path / "c.yaml", TRUTH_ESTIMATOR)
+    # hoop_sim starts ticking once the peer's /clock subscription is matched too: the
+    # injection covers the whole run however fast the lockstep graph is.
+    wanted = parse_subscriber_counts(
+        merged_parameters(None)["hoop_sim"]["wait_for_subscribers"])
+    wanted[CLOCK] += 1
+    config = config_file(tmp_path / "c.yaml", {**TRUTH_ESTIMATOR, "hoop_sim": {
+        "wait_for_subscribers": " ".join(f"{t}:{n}" for t, n in wanted.items())}})
     try:
         proc = subprocess.run(launch_command(out, "--duration", "2.0", "--config", str(config)),
                               env=graph_env(domain), capture_output=True, text=True,

@@ -86,8 +86,10 @@ def selected_messages(bag: str, options: ReplayOptions,
     return timed
 
 
-def replay(bag: str, node: Node, options: ReplayOptions) -> int:
-    """Publish the bag on node's publishers (module docstring); returns messages sent."""
+def replay(bag: str, node: Node, options: ReplayOptions) -> tuple[int, float]:
+    """Publish the bag on node's publishers (module docstring); returns the messages sent
+    and the wall time [s] from the first publication to the last (the pacing's, before
+    the wait for the subscribers' acknowledgements)."""
     info = bag_info(bag)
     types = {t["name"]: t["type"] for t in info["topics"]}
     unknown = sorted(set(options.topics or ()) - set(types))
@@ -99,6 +101,7 @@ def replay(bag: str, node: Node, options: ReplayOptions) -> int:
     messages = selected_messages(bag, options, info["start_ns"])
     sent = 0
     passes = itertools.count() if options.loops is None else range(options.loops)
+    started = time.monotonic()
     for _ in passes:
         wall0, clock_ns = time.monotonic(), None
         for t, raw in messages:
@@ -112,9 +115,10 @@ def replay(bag: str, node: Node, options: ReplayOptions) -> int:
                 clock.publish(Clock(clock=stamp(clock_ns)))
             publishers[raw.topic].publish(raw.data)
             sent += 1
+    publishing = time.monotonic() - started
     for publisher in [*publishers.values(), *([clock] if clock is not None else [])]:
         publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
-    return sent
+    return sent, publishing
 
 
 def wait_for_subscribers(node: Node, topics: Sequence[str], timeout: float) -> None:
@@ -162,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = rclpy.create_node("hoop_replay")
     try:
         wait_for_subscribers(node, args.wait_for, WAIT_TIMEOUT_S)
-        sent = replay(args.bag, node, options)
+        sent, publishing = replay(args.bag, node, options)
     except BagError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -171,7 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-    print(f"replayed {sent} messages")
+    print(f"replayed {sent} messages in {publishing:.3f} s")
     return EXIT_OK
 
 
