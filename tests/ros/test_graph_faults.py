@@ -83,21 +83,23 @@ def test_contact_loss_stops_the_run_cleanly(tmp_path, launch, config_file, paper
 def _inject(peer: GraphPeer, names: tuple[str, ...], stop: threading.Event) -> None:
     """Publish bad messages at about 100 Hz (wall) until stop: NaN commands and hoop
     samples at the graph's current time, pole states with wrong joint names, and valid
-    commands and pole states stamped 10 s ahead of /clock."""
+    commands and pole states stamped 10 s ahead of /clock. The current time is the last
+    /clock received, 0 before the first: the peer's reader may match hoop_sim's writer
+    only after the run has begun (its samples then come at the reliable transport's
+    heartbeat, about 3 s later, on a loaded machine), and the injection must not wait."""
     nan4 = np.full(len(names), math.nan)
     while not stop.is_set():
         clocks = peer.received(CLOCK)
-        if clocks:
-            now = stamp_ns(clocks[-1].clock)
-            ahead = now + 10_000_000_000
-            peer.publish(POLE_EFFORT_CMD, joint_state(now, names, effort=nan4))
-            peer.publish(HOOP_CONTACT_STATE_TRUTH, joint_state(
-                now, CONTACT_COORDS, np.full(5, math.nan), np.zeros(5)))
-            peer.publish(POLE_JOINT_STATES, joint_state(now, ["a", "b", "c", "d"],
-                                                        np.zeros(4), np.zeros(4)))
-            peer.publish(POLE_EFFORT_CMD, joint_state(ahead, names, effort=np.zeros(4)))
-            peer.publish(POLE_JOINT_STATES, joint_state(ahead, names, np.zeros(4),
-                                                        np.zeros(4)))
+        now = stamp_ns(clocks[-1].clock) if clocks else 0
+        ahead = now + 10_000_000_000
+        peer.publish(POLE_EFFORT_CMD, joint_state(now, names, effort=nan4))
+        peer.publish(HOOP_CONTACT_STATE_TRUTH, joint_state(
+            now, CONTACT_COORDS, np.full(5, math.nan), np.zeros(5)))
+        peer.publish(POLE_JOINT_STATES, joint_state(now, ["a", "b", "c", "d"],
+                                                    np.zeros(4), np.zeros(4)))
+        peer.publish(POLE_EFFORT_CMD, joint_state(ahead, names, effort=np.zeros(4)))
+        peer.publish(POLE_JOINT_STATES, joint_state(ahead, names, np.zeros(4),
+                                                    np.zeros(4)))
         time.sleep(0.01)
 
 
@@ -112,15 +114,21 @@ def test_bad_messages_are_dropped_and_the_run_is_unchanged(tmp_path, launch_comm
     injector = threading.Thread(target=_inject, args=(peer, model.pole_names, stop))
     injector.start()
     out = tmp_path / "run"
-    # hoop_sim starts ticking once the peer's /clock subscription is matched too: the
-    # injection covers the whole run however fast the lockstep graph is.
+    # 6 s of sim time, about 4 s of wall time: the nodes' readers may match the peer's
+    # writers only seconds after the run has begun (discovery recovering lost
+    # announcements at its 3 s period, on a loaded machine), and the bad messages must
+    # reach them while the run lasts.
+    duration = 6.0
+    # hoop_sim starts ticking once the peer's /clock subscription is matched too (on its
+    # side: the peer may still get the first clocks late, see _inject).
     wanted = parse_subscriber_counts(
         merged_parameters(None)["hoop_sim"]["wait_for_subscribers"])
     wanted[CLOCK] += 1
     config = config_file(tmp_path / "c.yaml", {**TRUTH_ESTIMATOR, "hoop_sim": {
         "wait_for_subscribers": " ".join(f"{t}:{n}" for t, n in wanted.items())}})
     try:
-        proc = subprocess.run(launch_command(out, "--duration", "2.0", "--config", str(config)),
+        proc = subprocess.run(launch_command(out, "--duration", str(duration), "--config",
+                                             str(config)),
                               env=graph_env(domain), capture_output=True, text=True,
                               timeout=240)
     finally:
@@ -129,11 +137,13 @@ def test_bad_messages_are_dropped_and_the_run_is_unchanged(tmp_path, launch_comm
         peer.close()
     assert proc.returncode == 0, proc.stdout + proc.stderr
     run = GraphRun.read(out / "bag", model, 0.005, with_contact=False)
-    offline = run_closed_loop(model, make_controller(), *initial_state(model), 2.0,
+    offline = run_closed_loop(model, make_controller(), *initial_state(model), duration,
                               record_contact=False)
     assert np.array_equal(run.trajectory.q, offline.q)
     assert np.array_equal(run.trajectory.u, offline.u)
-    assert run.skipped[POLE_EFFORT_CMD] > 10 and run.skipped[POLE_JOINT_STATES] > 10
+    skipped = {topic: run.skipped.get(topic, 0) for topic in (POLE_EFFORT_CMD,
+                                                                POLE_JOINT_STATES)}
+    assert min(skipped.values()) > 10, (skipped, len(peer.received(CLOCK)))
     dropped = run.status
     for node in ("hoop_sim", "hoop_control"):
         assert dropped[node].number("dropped_messages") > 10, dropped[node].values
