@@ -27,11 +27,11 @@ import numpy as np
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import HoopController
 from hoop_core.estimation.loop_estimators import TruthSampleEstimator
-from hoop_core.integrate import METHODS, integration_method
+from hoop_core.integrate import METHODS
 from hoop_core.model import HoopPoleModel
 from hoop_core.offline import build_parser, build_plant, config_from_args
 from hoop_core.params import Params
-from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant
+from hoop_core.plant import PLANT_DT, PLANT_METHOD
 from hoop_core.scenario import initial_state
 
 SAMPLES = 300  # control ticks of the run at which the pieces are timed
@@ -92,7 +92,7 @@ def main() -> None:
     print(f"controller design (linearization + periodic Riccati): "
           f"{time.perf_counter() - start:.3f} s")
     steps = max(1, round(timing.control_period / timing.plant_dt))
-    method = integration_method(timing.plant_method)
+    method = timing.method
     evaluations = len(method.b) * steps  # per tick, the first one shared with the contact
     print(f"== {args.duration:.0f} s scenario: plant {method.name} at "
           f"{timing.plant_dt * 1e3:.3f} ms ({steps} steps per "
@@ -117,7 +117,7 @@ def main() -> None:
           f"interleaved)")
     picks = np.linspace(0, ticks - 2, SAMPLES).astype(int)
     T = timing.control_period
-    plant = ModelPlant(model, timing.plant_dt, method)
+    plant = timing.model_plant(model)
     estimator = TruthSampleEstimator(model, T, timing.ticks_per_frame)
 
     def controller_step(k: int) -> Callable[[], object]:

@@ -28,7 +28,7 @@ from hoop_core.estimation.loop_estimators import (
     TruthSampleEstimator,
     hold_output,
 )
-from hoop_core.integrate import COMPLETED, Trajectory, integration_method
+from hoop_core.integrate import COMPLETED, ButcherTableau, Trajectory, integration_method
 from hoop_core.model import HoopPoleModel
 from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant, Plant, model_acceleration
 
@@ -58,7 +58,16 @@ class LoopTiming:
             )
         if self.plant_dt > self.control_period:
             raise ValueError(f"plant_dt ({self.plant_dt} s) exceeds the control period")
-        integration_method(self.plant_method)
+        integration_method(self.plant_method)  # ValueError naming the methods
+
+    @property
+    def method(self) -> ButcherTableau:
+        """The plant's Runge-Kutta method (plant_method's tableau); ValueError if unknown."""
+        return integration_method(self.plant_method)
+
+    def model_plant(self, model: HoopPoleModel) -> ModelPlant:
+        """The model as the plant, integrated by this timing's method and step."""
+        return ModelPlant(model, self.plant_dt, self.method)
 
     @property
     def ticks_per_frame(self) -> int:
@@ -91,7 +100,7 @@ def run_closed_loop(
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
     if isinstance(plant, HoopPoleModel):
-        plant = ModelPlant(plant, timing.plant_dt, integration_method(timing.plant_method))
+        plant = timing.model_plant(plant)
     model = plant.model
     step = plant.reset(*model.check_state(q0, nu0))
     q, nu = step.q, step.nu

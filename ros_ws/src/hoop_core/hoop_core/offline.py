@@ -32,10 +32,10 @@ from hoop_core.estimation.loop_estimators import (
     estimation_summary,
     make_loop_estimator,
 )
-from hoop_core.integrate import METHODS, integration_method
+from hoop_core.integrate import METHODS
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import POLE_DOFS, Params
-from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant, Plant
+from hoop_core.plant import PLANT_DT, PLANT_METHOD, Plant
 from hoop_core.report.metrics import jsonable, summarize
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_core.timeseries import save_timeseries
@@ -127,7 +127,7 @@ def build_plant(physics: str, model: HoopPoleModel, timing: LoopTiming) -> tuple
     """The plant named by --physics, and its settings for config.json (the model plant's
     step and method are timing.plant_dt and timing.plant_method)."""
     if physics == "model":
-        return ModelPlant(model, timing.plant_dt, integration_method(timing.plant_method)), {}
+        return timing.model_plant(model), {}
     from hoop_core.contact_world.plant import MujocoPlant
 
     plant = MujocoPlant(model.params, model.pole_dofs)

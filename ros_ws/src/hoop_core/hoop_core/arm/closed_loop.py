@@ -36,7 +36,7 @@ from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.controller import HoopController
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
-from hoop_core.integrate import Trajectory, integration_method
+from hoop_core.integrate import Trajectory
 from hoop_core.report.metrics import summarize
 from hoop_core.vision.sensor import CameraConfig
 
@@ -49,7 +49,7 @@ def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
     setup = ArmSetup(scenario, grasp, pole_mass)
     timing = scenario.timing
     plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()), timing.plant_dt,
-                     integration_method(timing.plant_method))
+                     timing.method)
     return plant, HoopController(plant.model, scenario.controller_config())
 
 
