@@ -85,7 +85,6 @@ class HoopController:
             if config.nullspace
             else None
         )
-        self._gains, self._l_h = gains, model.params.l_h
 
     def step(self, t: float, q: np.ndarray, nu: np.ndarray) -> ControlOutput:
         """The input at time t [s] for the state (q, nu); raises HoopControlDomainError when
@@ -93,7 +92,7 @@ class HoopController:
         M_h, c_h, T_h, M_p, c_p = self.model.terms(q, nu)
         proj = projector(T_h)
         reduced = reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p)
-        hoop = backstepping_law(q[:5], nu[:2], self._gains, self._l_h)
+        hoop = backstepping_law(q[:5], nu[:2], self.config.backstepping, self.model.params.l_h)
         u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
         if self.stabilizer is None:
             u_q = np.zeros(self.model.m)

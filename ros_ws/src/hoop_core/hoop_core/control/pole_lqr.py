@@ -83,31 +83,23 @@ class PoleStabilizer:
         self.period = lin.period
         K_grid = self.solution.K_grid
         self._n = K_grid.shape[0]
-        # Per grid sample: K and -K (negation is exact, so -K(phase) x below is bit for
-        # bit -(K(phase) x)), as separate arrays for a cheap lookup.
-        self._K = tuple(K_grid)
-        self._minus_K = tuple(-K_grid)
-        self._by_theta = design.schedule == "theta"
+        self._K = tuple(K_grid)  # per grid sample, as separate arrays for a cheap lookup
 
-    def _interpolate(self, table: tuple[np.ndarray, ...], phase: float) -> np.ndarray:
-        """The table's samples at an orbit phase (wrapped), linear between samples."""
+    def gain(self, phase: float) -> np.ndarray:
+        """K at an orbit phase in [0, 1) (wrapped), linear between grid samples."""
         n = self._n
         s = (phase % 1.0) * n
         i = int(s)
         w = s - i
         i %= n
-        return (1.0 - w) * table[i] + w * table[(i + 1) % n]
-
-    def gain(self, phase: float) -> np.ndarray:
-        """K at an orbit phase in [0, 1) (wrapped), linear between grid samples."""
-        return self._interpolate(self._K, phase)
+        return (1.0 - w) * self._K[i] + w * self._K[(i + 1) % n]
 
     def phase(self, t: float, theta: float) -> float:
         """The orbit phase by the design's schedule: from time t [s] or angle theta [rad]."""
-        if self._by_theta:
+        if self.design.schedule == "theta":
             return theta / (2.0 * math.pi)
         return t / self.period
 
     def u_q(self, x: np.ndarray, t: float, theta: float) -> np.ndarray:
         """u_q = -K(phase) x (44)."""
-        return self._interpolate(self._minus_K, self.phase(t, theta)).dot(x)
+        return -self.gain(self.phase(t, theta)).dot(x)
