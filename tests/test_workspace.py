@@ -17,7 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "ros_ws" / "src"
 NODE_PACKAGES = ["hoop_sim", "hoop_control", "hoop_vision_emu"]
-REQUIRED_PACKAGES = ["hoop_core", *NODE_PACKAGES]
+REQUIRED_PACKAGES = ["hoop_core", "hoop_graph", *NODE_PACKAGES]
 # hoop_bringup is written by someone else: checked whenever it exists.
 OPTIONAL_PACKAGES = ["hoop_bringup"]
 # catkin_pkg's rule: an e-mail it rejects makes colcon see a plain Python package.
@@ -163,6 +163,37 @@ def test_package_manifest_is_valid(pkg):
     # catkin_pkg is what colcon-ros uses: it must accept the manifest too.
     catkin_pkg = pytest.importorskip("catkin_pkg.package", reason="catkin_pkg not installed")
     catkin_pkg.parse_package(str(pkg_dir / "package.xml")).validate()
+
+
+def _depends(pkg: str) -> set[str]:
+    root = ET.parse(SRC / pkg / "package.xml").getroot()
+    tags = ("depend", "exec_depend", "build_depend", "build_export_depend", "test_depend")
+    return {e.text.strip() for tag in tags for e in root.findall(tag) if e.text}
+
+
+def _imported_packages(pkg: str) -> set[str]:
+    """The workspace packages that the Python files of ros_ws/src/<pkg> import."""
+    found = set()
+    for path in (SRC / pkg).rglob("*.py"):
+        found.update(re.findall(r"^\s*(?:from|import) (hoop_\w+)", path.read_text(), re.M))
+    return found - {pkg}
+
+
+@pytest.mark.parametrize("pkg", NODE_PACKAGES)
+def test_node_packages_depend_on_no_other_node_package(pkg):
+    """The node packages take their shared parts from hoop_graph and the core, never from
+    each other (package.xml and the imports of their code and tests)."""
+    others = set(NODE_PACKAGES) - {pkg}
+    assert not _depends(pkg) & others, f"{pkg}/package.xml depends on {_depends(pkg) & others}"
+    assert not _imported_packages(pkg) & others, (
+        f"{pkg} imports {_imported_packages(pkg) & others}")
+    assert {"hoop_core", "hoop_graph"} <= _depends(pkg)
+
+
+def test_every_imported_workspace_package_is_declared():
+    for pkg in workspace_packages():
+        missing = _imported_packages(pkg) - _depends(pkg)
+        assert not missing, f"{pkg} imports {sorted(missing)} without declaring them"
 
 
 def test_node_package_skeleton_layout():

@@ -13,8 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from hoop_control.testing import fresh_domain_id, graph_env
+from hoop_graph.testing import fresh_domain_id, graph_env
 
 LAUNCH_TIMEOUT_S = 240.0
 

@@ -12,11 +12,11 @@ import math
 
 import numpy as np
 import pytest
+from hoop_graph.msg_conv import stamp_ns, wrench_array
 
 from hoop_bringup.bag.reader import bag_info, iter_messages
 from hoop_bringup.report import RunSource
 from hoop_bringup.run_data import GraphRun
-from hoop_control.msg_conv import stamp_ns, wrench_array
 from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
 from hoop_sim.markers import ARM_ID

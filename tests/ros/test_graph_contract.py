@@ -1,6 +1,6 @@
-"""The graph contract held in two places agrees (hoop_control.msg_conv for the nodes,
-hoop_bringup.graph for the recorder), the config files hold a valid value of every
-parameter, and hoop-launch's merged parameters pass the nodes' checks."""
+"""The graph contract (hoop_graph.contract) lists every topic it names with its type,
+the config files hold a valid value of every parameter, and hoop-launch's merged
+parameters pass the nodes' checks."""
 
 from __future__ import annotations
 
@@ -8,29 +8,25 @@ import argparse
 
 import pytest
 import yaml
+from hoop_graph import contract
+from hoop_graph.params import COMMON_SPECS, check_config, config_file, default_config_files
 
-from hoop_bringup import graph, launch
-from hoop_control import control_node, msg_conv
-from hoop_control.node_support import (
-    COMMON_SPECS,
-    check_config,
-    config_file,
-    default_config_files,
-)
+from hoop_bringup import launch
+from hoop_control import control_node
 from hoop_sim import sim_node
 from hoop_vision_emu import vision_node
 
 
-def test_topic_names_and_qos_agree_with_the_recorder():
-    names = {getattr(msg_conv, n) for n in dir(msg_conv) if n.isupper()
-             and isinstance(getattr(msg_conv, n), str) and getattr(msg_conv, n).startswith("/")}
-    assert names <= set(graph.TOPICS)
-    assert msg_conv.GRAPH_QOS == graph.PUBLISHER_QOS
-    assert msg_conv.GRAPH_QOS.reliability == graph.RECORDER_QOS.reliability
+def test_every_named_topic_has_its_type_and_the_recorder_matches_the_publishers():
+    names = {getattr(contract, n) for n in dir(contract) if n.isupper()
+             and isinstance(getattr(contract, n), str) and getattr(contract, n).startswith("/")}
+    assert names == set(contract.TOPICS)
+    assert all(t.count("/msg/") == 1 for t in contract.TOPICS.values())
+    assert contract.GRAPH_QOS.reliability == contract.RECORDER_QOS.reliability
 
 
 def test_config_files_set_every_parameter_of_each_node():
-    graph_yaml = yaml.safe_load(config_file("hoop_control", "graph.yaml").read_text())
+    graph_yaml = yaml.safe_load(config_file("hoop_graph", "graph.yaml").read_text())
     assert graph_yaml["/**"]["ros__parameters"]["use_sim_time"] is True
     for package, module, settings in (
             ("hoop_sim", sim_node, sim_node.SimSettings),

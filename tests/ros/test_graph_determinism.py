@@ -9,9 +9,9 @@ from __future__ import annotations
 from collections import defaultdict
 
 import pytest
+from hoop_graph.msg_conv import pose_arrays, stamp_ns
 
 from hoop_bringup.bag.reader import iter_messages, iter_raw
-from hoop_control.msg_conv import pose_arrays, stamp_ns
 
 pytestmark = pytest.mark.slow
 

@@ -22,22 +22,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hoop_graph.contract import CLOCK, HOOP_CONTACT_STATE_TRUTH, POLE_EFFORT_CMD, POLE_JOINT_STATES
+from hoop_graph.msg_conv import joint_state, stamp_ns
+from hoop_graph.params import parse_subscriber_counts
+from hoop_graph.testing import GraphPeer, fresh_domain_id, graph_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from hoop_bringup.bag.reader import bag_info
 from hoop_bringup.launch import merged_parameters
 from hoop_bringup.run_data import GraphRun
-from hoop_control.msg_conv import (
-    CLOCK,
-    HOOP_CONTACT_STATE_TRUTH,
-    POLE_EFFORT_CMD,
-    POLE_JOINT_STATES,
-    joint_state,
-    stamp_ns,
-)
-from hoop_control.node_support import parse_subscriber_counts
-from hoop_control.testing import GraphPeer, fresh_domain_id, graph_env
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.contact_monitor import ContactMonitor
 from hoop_core.params import CONTACT_COORDS

@@ -9,11 +9,11 @@ import math
 
 import numpy as np
 import pytest
+from hoop_graph.contract import TOPICS
+from hoop_graph.msg_conv import stamp_ns
 
 from hoop_bringup.bag.reader import bag_info, iter_messages
-from hoop_bringup.graph import TOPICS
 from hoop_bringup.run_data import GraphRun
-from hoop_control.msg_conv import stamp_ns
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.report.metrics import jsonable, summarize
 from hoop_core.scenario import initial_state

@@ -12,21 +12,21 @@ import json
 import pytest
 import yaml
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from rclpy.serialization import deserialize_message
-
-from hoop_bringup import regression
-from hoop_bringup.bag.reader import bag_info
-from hoop_bringup.report import RunSource
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     ARM_EFFORT_CMD,
     HOOP_CONTACT_STATE_TRUTH,
     HOOP_POSE_ESTIMATE,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
     POLE_WRIST_WRENCH,
-    stamp_ns,
 )
-from hoop_control.testing import fresh_domain_id
+from hoop_graph.msg_conv import stamp_ns
+from hoop_graph.testing import fresh_domain_id
+from rclpy.serialization import deserialize_message
+
+from hoop_bringup import regression
+from hoop_bringup.bag.reader import bag_info
+from hoop_bringup.report import RunSource
 
 DURATION = 1.5
 T_NS = 5_000_000  # control period of the paper's scenario and of the default arm scenario

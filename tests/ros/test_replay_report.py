@@ -16,6 +16,16 @@ from collections import Counter
 import numpy as np
 import pytest
 import yaml
+from hoop_graph.contract import (
+    CLOCK,
+    GRAPH_QOS,
+    HOOP_CONTACT_STATE,
+    HOOP_CONTACT_STATE_TRUTH,
+    POLE_EFFORT_CMD,
+    POLE_JOINT_STATES,
+)
+from hoop_graph.msg_conv import NS_PER_S, stamp_ns
+from hoop_graph.testing import GraphPeer, fresh_domain_id, graph_env
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -23,17 +33,6 @@ from sensor_msgs.msg import JointState
 from hoop_bringup import regression, report
 from hoop_bringup.bag.cli import main as hoop_bag
 from hoop_bringup.bag.reader import iter_raw
-from hoop_control.msg_conv import (
-    CLOCK,
-    GRAPH_QOS,
-    HOOP_CONTACT_STATE,
-    HOOP_CONTACT_STATE_TRUTH,
-    NS_PER_S,
-    POLE_EFFORT_CMD,
-    POLE_JOINT_STATES,
-    stamp_ns,
-)
-from hoop_control.testing import GraphPeer, fresh_domain_id, graph_env
 from hoop_core import HoopPoleModel, Params
 from hoop_core.integrate import Trajectory
 from hoop_core.params import CONTACT_COORDS

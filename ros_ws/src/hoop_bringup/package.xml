@@ -18,6 +18,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- hoop-launch (launch.py, run_data.py): the nodes it starts and the core's metrics -->
   <exec_depend>hoop_core</exec_depend>
+  <exec_depend>hoop_graph</exec_depend>
   <exec_depend>hoop_control</exec_depend>
   <exec_depend>hoop_sim</exec_depend>
   <exec_depend>hoop_vision_emu</exec_depend>

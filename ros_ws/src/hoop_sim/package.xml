@@ -16,7 +16,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>hoop_core</exec_depend>
   <!-- hoop_control.msg_conv / node_support: the graph's shared message conversion and node support -->
-  <exec_depend>hoop_control</exec_depend>
+  <exec_depend>hoop_graph</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -47,6 +47,18 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from hoop_graph.contract import DIAGNOSTICS, GRAPH_QOS
+from hoop_graph.node import BackgroundNode
+from hoop_graph.params import (
+    COMMON_SPECS,
+    GRAPH_CONFIG,
+    PLANTS,
+    ParameterError,
+    ParamSpec,
+    check_config,
+    config_file,
+    parse_subscriber_counts,
+)
 
 from hoop_bringup import dds
 from hoop_bringup.bag.errors import BagError
@@ -61,18 +73,6 @@ from hoop_bringup.run_data import (
 )
 from hoop_control import control_node
 from hoop_control.hoop_estimators import ESTIMATORS
-from hoop_control.msg_conv import DIAGNOSTICS, GRAPH_QOS
-from hoop_control.node_support import (
-    COMMON_SPECS,
-    GRAPH_CONFIG,
-    PLANTS,
-    BackgroundNode,
-    ParameterError,
-    ParamSpec,
-    check_config,
-    config_file,
-    parse_subscriber_counts,
-)
 from hoop_core.arm.feasibility import ARM_SCENARIOS
 from hoop_core.params import CONTACT_COORDS
 from hoop_core.report.metrics import jsonable

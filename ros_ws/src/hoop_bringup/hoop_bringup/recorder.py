@@ -4,7 +4,7 @@ Parameters:
     output (string): bag directory to create; default ``hoop_<UTC date-time>`` in the
         working directory (it must not exist, or be empty).
     topics (string[]): topics to record, each ``name`` (a SPEC §6 topic, its type from
-        hoop_bringup.graph.TOPICS) or ``name:pkg/msg/Type``; default all of §6.
+        hoop_graph.contract.TOPICS) or ``name:pkg/msg/Type``; default all of §6.
     flush_interval (double, s): wall-time bound on unflushed data (crash safety), 1.0.
 
 Subscriptions are raw (no deserialization) with graph.RECORDER_QOS. A topic's channel is
@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from hoop_graph.contract import RECORDER_QOS, TOPICS
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -49,7 +50,6 @@ from hoop_bringup.bag.msgdefs import message_definition, normalize_type, type_ha
 from hoop_bringup.bag.qos import profile_to_dict
 from hoop_bringup.bag.typesupport import message_class
 from hoop_bringup.bag.writer import BagWriter
-from hoop_bringup.graph import RECORDER_QOS, TOPICS
 
 NODE_NAME = "hoop_recorder"
 _FLUSH_CHECK_PERIOD_S = 0.25

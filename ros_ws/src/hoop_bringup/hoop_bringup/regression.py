@@ -54,6 +54,20 @@ from typing import Any
 import numpy as np
 import yaml
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
+from hoop_graph.contract import (
+    ARM_EFFORT_CMD,
+    CLOCK,
+    GRAPH_QOS,
+    HOOP_CONTACT_STATE_TRUTH,
+    HOOP_POSE_ESTIMATE,
+    POLE_EFFORT_CMD,
+    POLE_JOINT_STATES,
+    POLE_WRIST_WRENCH,
+)
+from hoop_graph.msg_conv import stamp as to_stamp
+from hoop_graph.msg_conv import stamp_ns
+from hoop_graph.node import BackgroundNode
+from hoop_graph.testing import start_node, stop_node
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -64,20 +78,6 @@ from hoop_bringup.bag.typesupport import message_class
 from hoop_bringup.launch import CONTROL, LaunchError, check_parameters, write_params
 from hoop_bringup.report import ReportError, RunSource
 from hoop_control.control_node import ControlSettings
-from hoop_control.msg_conv import (
-    ARM_EFFORT_CMD,
-    CLOCK,
-    GRAPH_QOS,
-    HOOP_CONTACT_STATE_TRUTH,
-    HOOP_POSE_ESTIMATE,
-    POLE_EFFORT_CMD,
-    POLE_JOINT_STATES,
-    POLE_WRIST_WRENCH,
-    stamp_ns,
-)
-from hoop_control.msg_conv import stamp as to_stamp
-from hoop_control.node_support import BackgroundNode
-from hoop_control.testing import start_node, stop_node
 from hoop_core.estimation.camera_estimator import latency_ticks
 
 PROG = "hoop-regression"

@@ -12,10 +12,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from hoop_graph.contract import HOOP_MARKERS  # noqa: E402
+from hoop_graph.msg_conv import NS_PER_S, pose_arrays, stamp_ns
 
 from hoop_bringup.bag.errors import BagError  # noqa: E402
 from hoop_bringup.bag.reader import iter_messages  # noqa: E402
-from hoop_control.msg_conv import HOOP_MARKERS, NS_PER_S, pose_arrays, stamp_ns  # noqa: E402
 from hoop_sim.markers import CONTACT_ID, HOOP_ID, POLE_ID  # noqa: E402
 
 _CYLINDER_FACETS = 24

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import rclpy
+from hoop_graph.contract import CLOCK, GRAPH_QOS
+from hoop_graph.msg_conv import NS_PER_S, stamp, stamp_ns
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -39,7 +41,6 @@ from rosgraph_msgs.msg import Clock
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.reader import RawMessage, bag_info, iter_raw
 from hoop_bringup.bag.typesupport import message_class
-from hoop_control.msg_conv import CLOCK, GRAPH_QOS, NS_PER_S, stamp, stamp_ns
 
 PROG = "hoop-replay"
 EXIT_OK, EXIT_USAGE, EXIT_INTERRUPTED = 0, 2, 130

@@ -28,22 +28,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from hoop_bringup.bag.reader import iter_messages
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     ARM_EFFORT_CMD,
     DIAGNOSTICS,
     HOOP_CONTACT_STATE,
     HOOP_CONTACT_STATE_TRUTH,
-    NS_PER_S,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
     POLE_WRIST_WRENCH,
-    MessageError,
-    joint_arrays,
-    stamp_ns,
-    wrench_array,
 )
+from hoop_graph.msg_conv import NS_PER_S, MessageError, joint_arrays, stamp_ns, wrench_array
+
+from hoop_bringup.bag.reader import iter_messages
 from hoop_core.arm.closed_loop import ArmLoopRun
 from hoop_core.arm.plant import ArmCarrier, ArmLog, model_state, real_pole_params
 from hoop_core.arm.talos import TalosArm

@@ -17,6 +17,7 @@ import pytest  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
+from hoop_graph.contract import GRAPH_QOS as PUBLISHER_QOS  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -25,7 +26,6 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 from hoop_bringup import dds  # noqa: E402
 from hoop_bringup.bag import qos  # noqa: E402
 from hoop_bringup.bag.writer import BagWriter  # noqa: E402
-from hoop_bringup.graph import PUBLISHER_QOS  # noqa: E402
 
 
 def stamp_of(time_ns: int) -> Time:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from hoop_graph.contract import GRAPH_QOS as PUBLISHER_QOS
 from mcap.reader import make_reader
 from rclpy.context import Context
 from rclpy.duration import Duration
@@ -23,7 +24,6 @@ from sensor_msgs.msg import JointState
 from hoop_bringup import dds
 from hoop_bringup.bag import cli
 from hoop_bringup.bag.reader import bag_info, iter_messages
-from hoop_bringup.graph import PUBLISHER_QOS
 
 TOPICS = {"/clock": Clock, "/pole/joint_states": JointState}
 STARTUP_TIMEOUT_S = 20.0

@@ -58,13 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
-from hoop_control.arm_mode import ArmInputs
-from hoop_control.hoop_estimators import ESTIMATORS, make_estimator
-from hoop_control.input_guard import check_not_future
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     ARM_EFFORT_CMD,
     HOOP_CONTACT_STATE,
     HOOP_CONTACT_STATE_TRUTH,
@@ -72,6 +66,9 @@ from hoop_control.msg_conv import (
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
     POLE_WRIST_WRENCH,
+)
+from hoop_graph.input_guard import check_not_future
+from hoop_graph.msg_conv import (
     MessageError,
     joint_arrays,
     joint_state,
@@ -80,21 +77,22 @@ from hoop_control.msg_conv import (
     stamp_ns,
     wrench_array,
 )
-from hoop_control.node_support import (
+from hoop_graph.node import ERROR, OK, WARN, GraphNode, run_node
+from hoop_graph.params import (
     ARM_SPECS,
     CONTROL_PERIOD_SPEC,
-    ERROR,
     MODE_SPEC,
-    OK,
     POLE_DOFS_SPEC,
     VISION_LATENCY_SPEC,
     VISION_PERIOD_SPEC,
-    WARN,
-    GraphNode,
     ParamSpec,
     arm_setup,
-    run_node,
 )
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from hoop_control.arm_mode import ArmInputs
+from hoop_control.hoop_estimators import ESTIMATORS, make_estimator
 from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
 from hoop_core.closed_loop import LoopTiming
 from hoop_core.control.backstepping import HoopControlDomainError

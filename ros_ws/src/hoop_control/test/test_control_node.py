@@ -8,23 +8,25 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from sensor_msgs.msg import JointState
-
-from hoop_control.hoop_estimators import CameraEstimator
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     DIAGNOSTICS,
     HOOP_CONTACT_STATE,
     HOOP_CONTACT_STATE_TRUTH,
     HOOP_POSE_ESTIMATE,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
+)
+from hoop_graph.msg_conv import (
     joint_state,
     no_estimate,
     pose_estimate_arrays,
     pose_with_covariance,
     stamp_ns,
 )
-from hoop_control.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
+from hoop_graph.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
+from sensor_msgs.msg import JointState
+
+from hoop_control.hoop_estimators import CameraEstimator
 from hoop_core import HoopPoleModel, Params
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.estimation.hoop_propagator import HoopStatePropagator

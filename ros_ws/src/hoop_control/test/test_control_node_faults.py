@@ -11,24 +11,22 @@ import time
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     CLOCK,
     DIAGNOSTICS,
     HOOP_CONTACT_STATE,
     HOOP_CONTACT_STATE_TRUTH,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
-    joint_state,
-    stamp,
-    stamp_ns,
 )
-from hoop_control.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
+from hoop_graph.msg_conv import joint_state, stamp, stamp_ns
+from hoop_graph.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
 from hoop_core import HoopPoleModel, Params
 from hoop_core.params import CONTACT_COORDS
 from hoop_core.scenario import initial_state

@@ -15,10 +15,11 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import Point
+from hoop_graph.contract import WORLD_FRAME
+from hoop_graph.msg_conv import fill_pose, stamp
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hoop_control.msg_conv import WORLD_FRAME, fill_pose, stamp
 from hoop_core.arm.plant import ArmCarrier
 from hoop_core.kinematics import contact_frame
 from hoop_core.model import HoopPoleModel

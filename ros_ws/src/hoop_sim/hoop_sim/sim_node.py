@@ -58,12 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.parameter import Parameter
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from visualization_msgs.msg import MarkerArray
-
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     ARM_EFFORT_CMD,
     CLOCK,
     DIAGNOSTICS,
@@ -74,6 +69,8 @@ from hoop_control.msg_conv import (
     POLE_JOINT_STATES,
     POLE_POSE_TRUTH,
     POLE_WRIST_WRENCH,
+)
+from hoop_graph.msg_conv import (
     MessageError,
     joint_arrays,
     joint_state,
@@ -83,21 +80,21 @@ from hoop_control.msg_conv import (
     stamp_ns,
     wrench_stamped,
 )
-from hoop_control.node_support import (
+from hoop_graph.node import ERROR, OK, WARN, GraphNode, Histogram, run_node
+from hoop_graph.params import (
     ARM_SPECS,
     CONTROL_PERIOD_SPEC,
-    ERROR,
     MODE_SPEC,
-    OK,
     POLE_DOFS_SPEC,
     REAL_TIME_FACTOR_SPEC,
-    WARN,
-    GraphNode,
-    Histogram,
     ParamSpec,
     arm_setup,
-    run_node,
 )
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
 from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.plant import ArmTorquePlant, JointFriction
 from hoop_core.contact_monitor import ON_CONTACT_LOSS, ContactMonitor

@@ -9,11 +9,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from visualization_msgs.msg import Marker, MarkerArray
-
-from hoop_control.msg_conv import (
+from hoop_graph.contract import (
     CLOCK,
     DIAGNOSTICS,
     HOOP_CONTACT_STATE_TRUTH,
@@ -21,17 +17,13 @@ from hoop_control.msg_conv import (
     HOOP_POSE_TRUTH,
     POLE_EFFORT_CMD,
     POLE_JOINT_STATES,
-    joint_state,
-    pose_arrays,
-    stamp_ns,
 )
-from hoop_control.testing import (
-    GraphPeer,
-    fresh_domain_id,
-    start_node,
-    stop_node,
-    write_params,
-)
+from hoop_graph.msg_conv import joint_state, pose_arrays, stamp_ns
+from hoop_graph.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
 from hoop_core import HoopPoleModel, Params
 from hoop_core.params import CONTACT_COORDS
 from hoop_core.plant import PLANT_DT, ModelPlant

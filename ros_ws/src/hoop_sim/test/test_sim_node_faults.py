@@ -10,10 +10,11 @@ import time
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from hoop_graph.contract import DIAGNOSTICS, POLE_EFFORT_CMD, POLE_JOINT_STATES
+from hoop_graph.msg_conv import joint_state
+from hoop_graph.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
 from sensor_msgs.msg import JointState
 
-from hoop_control.msg_conv import DIAGNOSTICS, POLE_EFFORT_CMD, POLE_JOINT_STATES, joint_state
-from hoop_control.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
 from hoop_core import HoopPoleModel, Params
 from hoop_core.plant import PLANT_DT, ModelPlant
 from hoop_core.scenario import initial_state

@@ -8,7 +8,7 @@ dropped), adds seeded pixel noise, loses frames at drop_rate, and runs PnP warm-
 from the previous frame. It publishes /hoop/pose_estimate stamped with the exposure:
 the PnP pose with its covariance (ROS PoseWithCovariance order, world axes), or, for a
 dropped frame or a failed PnP, the "no estimate" message (covariance[0] = -1,
-covariance[1] the reason code; hoop_control.msg_conv.no_estimate), so that every
+covariance[1] the reason code; hoop_graph.msg_conv.no_estimate), so that every
 exposure is announced and a lockstep consumer never waits forever.
 
 Latency: a frame goes out when sim time reaches exposure + vision_latency, i.e. on the
@@ -28,12 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from rclpy.parameter import Parameter
-
-from hoop_control.msg_conv import (
-    HOOP_POSE_ESTIMATE,
-    HOOP_POSE_TRUTH,
-    POLE_POSE_TRUTH,
+from hoop_graph.contract import HOOP_POSE_ESTIMATE, HOOP_POSE_TRUTH, POLE_POSE_TRUTH
+from hoop_graph.msg_conv import (
     MessageError,
     no_estimate,
     period_ns,
@@ -41,20 +37,18 @@ from hoop_control.msg_conv import (
     pose_with_covariance,
     stamp_ns,
 )
-from hoop_control.node_support import (
+from hoop_graph.node import ERROR, OK, WARN, GraphNode, run_node
+from hoop_graph.params import (
     ARM_SCENARIO_SPEC,
-    ERROR,
-    OK,
     PLANT_SPEC,
     VISION_LATENCY_SPEC,
     VISION_PERIOD_SPEC,
-    WARN,
-    GraphNode,
     ParameterError,
     ParamSpec,
     hoop_params,
-    run_node,
 )
+from rclpy.parameter import Parameter
+
 from hoop_core.params import Params
 from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor, PoseFrame
 

@@ -9,17 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from hoop_graph.contract import HOOP_POSE_ESTIMATE, HOOP_POSE_TRUTH, POLE_POSE_TRUTH
+from hoop_graph.msg_conv import NO_ESTIMATE, pose_estimate_arrays, pose_stamped, stamp_ns
+from hoop_graph.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
 
-from hoop_control.msg_conv import (
-    HOOP_POSE_ESTIMATE,
-    HOOP_POSE_TRUTH,
-    NO_ESTIMATE,
-    POLE_POSE_TRUTH,
-    pose_estimate_arrays,
-    pose_stamped,
-    stamp_ns,
-)
-from hoop_control.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
 from hoop_core import HoopPoleModel, Params
 from hoop_core.scenario import initial_state
 from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from rclpy.parameter import Parameter
-
-from hoop_control.node_support import (
+from hoop_graph.params import (
     CONTROL_PERIOD_SPEC,
     MODE_SPEC,
     ParameterError,
@@ -13,6 +11,7 @@ from hoop_control.node_support import (
     check_config,
     parse_subscriber_counts,
 )
+from rclpy.parameter import Parameter
 
 
 def test_spec_checks_type_range_and_choices_with_clear_errors():

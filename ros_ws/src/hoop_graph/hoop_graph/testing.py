@@ -19,8 +19,8 @@ from typing import Any
 
 import yaml
 
-from hoop_control.msg_conv import GRAPH_QOS
-from hoop_control.node_support import BackgroundNode
+from hoop_graph.contract import GRAPH_QOS
+from hoop_graph.node import BackgroundNode
 
 DOMAIN_IDS = range(1, 100)  # hoop_bringup's own tests use 100..199
 _DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "hoop_ros_domains"

@@ -1,7 +1,7 @@
 """What a node does with a bad input message: drop it, count it, say so (issue #8).
 
 Every subscription callback of the graph nodes first turns its message into arrays
-(hoop_control.msg_conv, which raises MessageError on wrong names, sizes or non-finite
+(hoop_graph.msg_conv, which raises MessageError on wrong names, sizes or non-finite
 values), then checks its stamp here (`InputGuard.accept_stamp`): a stamp equal to the last
 accepted one on the topic is a duplicate, an earlier one is out of order (a jump back of
 more than CLOCK_JUMP_NS is reported as a clock jump: a bag looping, a plant restarted), one
@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 
-from hoop_control.msg_conv import NS_PER_S, MessageError
+from hoop_graph.msg_conv import NS_PER_S, MessageError
 
 FUTURE_TOLERANCE_NS = NS_PER_S  # a stamp this far ahead of the node's clock is refused
 CLOCK_JUMP_NS = NS_PER_S  # an out-of-order stamp this far back is a clock jump

@@ -8,19 +8,18 @@ import math
 
 import numpy as np
 from geometry_msgs.msg import Pose
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from rclpy.parameter import Parameter
-
-from hoop_control.input_guard import FUTURE, InputGuard, StampError
-from hoop_control.msg_conv import (
+from hoop_graph.input_guard import FUTURE, InputGuard, StampError
+from hoop_graph.msg_conv import (
     MessageError,
     joint_arrays,
     joint_state,
     pose_arrays,
     quaternion_from_matrix,
 )
-from hoop_control.node_support import ParameterError, ParamSpec
+from hoop_graph.params import ParameterError, ParamSpec
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.parameter import Parameter
 
 NAMES = ("x", "y", "alpha1", "alpha2")
 any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)

@@ -1,5 +1,5 @@
 """ROS messages <-> numpy for the hoop graph (SPEC §6): the one conversion module that
-hoop_sim, hoop_control and hoop_vision_emu share (they depend on hoop_control for it).
+hoop_sim, hoop_control, hoop_vision_emu and hoop_bringup share.
 
 Conventions: arrays are float64; times are integer nanoseconds of sim time (a
 builtin_interfaces/Time, exact for every control tick k T when T is a whole number of
@@ -7,9 +7,7 @@ ns); poses are (R, p) with R a 3x3 rotation matrix from the body frame to `world
 the body origin in `world` [m]. A float64 survives the CDR round trip exactly, so
 whatever one node publishes the next one reads back bit for bit.
 
-Topic names and the publisher QoS of SPEC §6 are here too: hoop_bringup.graph holds the
-same contract for the recorder (hoop_bringup is not a dependency of the node packages);
-tests/ros/test_graph_contract.py checks that the two agree.
+Topic names and QoS are in `hoop_graph.contract`.
 """
 
 from __future__ import annotations
@@ -20,33 +18,9 @@ from collections.abc import Sequence
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, PoseWithCovarianceStamped, WrenchStamped
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-WORLD_FRAME = "world"
-
-CLOCK = "/clock"
-POLE_JOINT_STATES = "/pole/joint_states"
-HOOP_POSE_TRUTH = "/hoop/pose_truth"
-POLE_POSE_TRUTH = "/pole/pose_truth"
-HOOP_CONTACT_STATE_TRUTH = "/hoop/contact_state_truth"
-HOOP_POSE_ESTIMATE = "/hoop/pose_estimate"
-HOOP_CONTACT_STATE = "/hoop/contact_state"
-POLE_EFFORT_CMD = "/pole/effort_cmd"
-ARM_EFFORT_CMD = "/arm/effort_cmd"
-POLE_WRIST_WRENCH = "/pole/wrist_wrench"
-HOOP_MARKERS = "/hoop/markers"
-DIAGNOSTICS = "/diagnostics"
-
-# Reliable, keep last 1000, volatile: every publisher of the graph (hoop_bringup.graph's
-# PUBLISHER_QOS). Subscriptions use the same profile: reliable, so that lockstep loses no
-# command, and deep, so that a slow callback does not drop samples.
-GRAPH_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+from hoop_graph.contract import WORLD_FRAME
 
 NS_PER_S = 1_000_000_000
 
@@ -59,7 +33,7 @@ NO_ESTIMATE_CODES = {"dropped": 1.0, "pnp_failed": 2.0}
 
 class MessageError(ValueError):
     """A message that does not fit the graph contract; `reason` names the kind (names, size,
-    non_finite, off_grid, ...: the key its drops are counted under, hoop_control.input_guard)."""
+    non_finite, off_grid, ...: the key its drops are counted under, hoop_graph.input_guard)."""
 
     def __init__(self, message: str, reason: str = "invalid") -> None:
         super().__init__(message)

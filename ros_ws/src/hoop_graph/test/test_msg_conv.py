@@ -1,12 +1,10 @@
-"""Message <-> numpy conversions of hoop_control.msg_conv."""
+"""Message <-> numpy conversions of hoop_graph.msg_conv."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
-
-from hoop_control.msg_conv import (
+from hoop_graph.msg_conv import (
     MessageError,
     joint_arrays,
     joint_state,
@@ -18,6 +16,7 @@ from hoop_control.msg_conv import (
     stamp,
     stamp_ns,
 )
+from scipy.spatial.transform import Rotation
 
 NAMES = ("x", "y", "alpha1", "alpha2")
 
