@@ -11,7 +11,7 @@ plant (a wrench step, a one-period replay along the wobble, the step's timing).
 Prints the tables; writes PNG figures under <out>/figures/arm/. docs/arm.md quotes them.
 Offline runs are cached as NPZ files in --cache (delete it after changing the loop).
 
-Run: /tmp/v311/bin/python bench/arm_feasibility.py [--out docs] [--cache DIR]
+Run: .venv/bin/python bench/arm_feasibility.py [--out docs] [--cache DIR]
 """
 
 from __future__ import annotations

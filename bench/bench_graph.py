@@ -13,7 +13,7 @@ Goals: lockstep real-time factor >= 2; realtime jitter p99 < 1 ms, < 0.5 % misse
 Each run gets a DDS domain of its own; the run folders go to --out (default a temporary
 folder). Figures depend on the machine and its load.
 
-Run: /tmp/v311/bin/python bench/bench_graph.py [--lockstep-duration S]
+Run: .venv/bin/python bench/bench_graph.py [--lockstep-duration S]
      [--realtime-duration S] [--repeat N] [--out DIR]
 """
 

@@ -12,7 +12,7 @@ Prints
     model's smallest normal force in each (negative: the model's contact would pull, the
     real one separates).
 
-Run: /tmp/v311/bin/python bench/bench_mujoco.py [--quick]
+Run: .venv/bin/python bench/bench_mujoco.py [--quick]
 """
 
 from __future__ import annotations

@@ -139,15 +139,16 @@ def main() -> None:
 
     def estimate(k: int) -> Callable[[], object]:
         def call() -> None:
-            estimator.estimate(k, run.q[k], run.nu[k])
-            estimator.predict(k, run.extra["v_p"][k], run.u[k])
+            estimator.deliver(k, run.q[k], run.nu[k])
+            estimator.estimator.step(k, run.extra["v_p"][k])
         return call
 
     def rhs(k: int) -> Callable[[], object]:
         y = np.concatenate([run.q[k], run.nu[k]])
         return lambda: model.rhs(y, run.u[k])
 
-    estimator.estimate(0, run.q[0], run.nu[0])  # a first measurement for predict
+    estimator.deliver(0, run.q[0], run.nu[0])  # a first measurement for predict
+    estimator.estimator.step(0, np.zeros(2))
     makers = {
         "controller.step (terms, NPFL, backstepping, LQR)": controller_step,
         "plant: acceleration + advance (reset excluded)": plant_tick,

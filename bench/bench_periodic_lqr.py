@@ -11,7 +11,7 @@ Systems:
 Prints the best-of-5 wall time of each method, the iterations, the residuals, the
 agreement of the two methods and the integration error (substeps=1 against substeps=8).
 
-Run: /tmp/v311/bin/python bench/bench_periodic_lqr.py
+Run: .venv/bin/python bench/bench_periodic_lqr.py
 """
 
 from __future__ import annotations

@@ -118,8 +118,10 @@ def test_bad_messages_are_dropped_and_the_run_is_unchanged(tmp_path, launch_comm
     wanted = parse_subscriber_counts(
         merged_parameters(None)["hoop_sim"]["wait_for_subscribers"])
     wanted[CLOCK] += 1
+    # The peer injects from outside the graph's namespace: named as a deliberate one.
     config = config_file(tmp_path / "c.yaml", {**TRUTH_ESTIMATOR, "hoop_sim": {
-        "wait_for_subscribers": " ".join(f"{t}:{n}" for t, n in wanted.items())}})
+        "wait_for_subscribers": " ".join(f"{t}:{n}" for t, n in wanted.items())},
+        "/**": {"allowed_publishers": "test_peer"}})
     try:
         proc = subprocess.run(launch_command(out, "--duration", str(duration), "--config",
                                              str(config)),

@@ -5,7 +5,7 @@ recorder) as separate processes, show its progress, stop it, and summarize the r
                 [--arm-scenario NAME] [--physics model|mujoco]
                 [--estimator camera|truth_samples]
                 [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
-                [--real-time-factor X] [--quiet]
+                [--real-time-factor X] [--domain-id N] [--quiet]
 
 Parameters: the nodes' config files (hoop_control/config/graph.yaml for the whole graph,
 then each package's config/default.yaml), then --config FILE (a ROS params file: a `/**`
@@ -24,10 +24,21 @@ torque and speed as fractions of the limits, the margins to the position limits 
 the saturated periods, the manipulability along the run and the saturation counts of
 hoop_control's shaping and of hoop_sim) and timeseries.npz.
 
+Isolation: each run is a graph of its own. It runs in a DDS domain of its own
+(`--domain-id N`; else ROS_DOMAIN_ID when set; else a free id of 200..232, claimed with
+a lock file for the run's lifetime), and its nodes in a namespace of their own
+(`/hoop_<pid>`; topic names stay absolute, SPEC §6): a node that sees a publisher on one
+of its input topics from outside its graph (another graph on the same domain) stops
+with an error naming it (hoop_graph.node.GraphNode.check_foreign_publishers). The domain
+and the namespace are printed and written to <run>/graph.json.
+
 The run ends when hoop_sim ends (duration reached, plant or controller stop; exit 0), on
-Ctrl-C (exit 130) or when a node dies (exit 1, naming it). Stopping is ordered: hoop_sim,
-then, once the recorder has taken everything, the other nodes, then the recorder (SIGINT,
-then SIGTERM, then SIGKILL after a grace period each). Exit 2: bad options or parameters.
+SIGINT (Ctrl-C: exit 130) or SIGTERM (exit 143) whatever disposition the launcher
+inherited (a background job of a shell starts with SIGINT ignored), or when a node dies
+(exit 1, naming it). Stopping is ordered: hoop_sim, then, once the recorder has taken
+everything, the other nodes, then the recorder (SIGINT, then SIGTERM, then SIGKILL after
+a grace period each); the summary is written in every case. Exit 2: bad options or
+parameters.
 """
 
 from __future__ import annotations
@@ -48,6 +59,7 @@ from typing import Any
 
 import yaml
 from hoop_graph.contract import DIAGNOSTICS, GRAPH_QOS
+from hoop_graph.domains import DOMAIN_ID_MAX, check_domain_id, claim_domain
 from hoop_graph.node import BackgroundNode
 from hoop_graph.params import (
     COMMON_SPECS,
@@ -72,8 +84,8 @@ from hoop_bringup.run_data import (
     summarize_run,
 )
 from hoop_control import control_node
-from hoop_control.hoop_estimators import ESTIMATORS
 from hoop_core.arm.feasibility import ARM_SCENARIOS
+from hoop_core.estimation.estimators import ESTIMATORS
 from hoop_core.params import CONTACT_COORDS
 from hoop_core.report.metrics import jsonable
 from hoop_core.timeseries import save_timeseries
@@ -81,7 +93,9 @@ from hoop_sim import sim_node
 from hoop_vision_emu import vision_node
 
 PROG = "hoop-launch"
-EXIT_OK, EXIT_NODE_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_NODE_FAILED, EXIT_USAGE = 0, 1, 2
+EXIT_INTERRUPTED = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal
+LAUNCH_DOMAIN_IDS = range(200, DOMAIN_ID_MAX + 1)  # tests use 1..199
 ALL_NODES = "/**"
 RECORDER = "hoop_recorder"
 RECORDER_PARAMETERS = ("use_sim_time", "output", "topics", "flush_interval")
@@ -130,6 +144,36 @@ SIM, CONTROL, VISION = "hoop_sim", "hoop_control", "hoop_vision_emu"
 
 class LaunchError(Exception):
     """A usage or configuration error (exit 2)."""
+
+
+class Stopped(Exception):  # noqa: N818 (a signal, not an error)
+    """SIGINT or SIGTERM reached the launcher: the run stops in order."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_stopped(signum: int, _frame: object) -> None:
+    # Later signals are ignored: the ordered stop and the summary run to their end.
+    for other in EXIT_INTERRUPTED:
+        signal.signal(other, signal.SIG_IGN)
+    raise Stopped(signum)
+
+
+def graph_domain(option: int | None) -> tuple[int, str]:
+    """The run's DDS domain id and where it comes from (module docstring)."""
+    if option is not None:
+        return check_domain_id(option), "--domain-id"
+    if os.environ.get("ROS_DOMAIN_ID", "").strip():
+        try:
+            return check_domain_id(int(os.environ["ROS_DOMAIN_ID"])), "ROS_DOMAIN_ID"
+        except ValueError as exc:
+            raise LaunchError(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']!r}: {exc}") from None
+    try:
+        return claim_domain(LAUNCH_DOMAIN_IDS, fallback=False), "claimed"
+    except RuntimeError as exc:
+        raise LaunchError(str(exc)) from None
 
 
 # ---- parameters ---------------------------------------------------------------------------
@@ -288,13 +332,15 @@ def describe_exit(code: int | None) -> str:
 class Child:
     """One node process with its log file."""
 
-    def __init__(self, node: NodeProcess, params_file: Path, log_dir: Path, env: dict) -> None:
+    def __init__(self, node: NodeProcess, params_file: Path, log_dir: Path, env: dict,
+                 namespace: str) -> None:
         self.node = node
         self.log_path = log_dir / f"{node.name}.log"
         self._interrupted = False
         self._log = self.log_path.open("wb")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", node.module, "--ros-args", "--params-file", str(params_file)],
+            [sys.executable, "-m", node.module, "--ros-args", "--params-file", str(params_file),
+             "-r", f"__ns:={namespace}"],
             stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT, env=env,
             start_new_session=True,  # Ctrl-C reaches the launcher only: it stops in order
             preexec_fn=lambda: _child_setup(node.nice),
@@ -371,16 +417,18 @@ def wait_idle(children: Sequence[Child], timeout: float = IDLE_TIMEOUT_S) -> boo
 class Monitor(BackgroundNode):
     """The launcher's own node: the nodes' /diagnostics (progress, stop reasons)."""
 
-    def __init__(self) -> None:
+    def __init__(self, domain_id: int, namespace: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
-        super().__init__("hoop_launch", domain_id=None)
+        super().__init__("hoop_launch", domain_id, namespace)
+        self._namespace = namespace
         self.status: dict[str, NodeStatus] = {}
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics,
                                       GRAPH_QOS)
 
     def _on_diagnostics(self, msg: Any) -> None:
-        self.status.update(NodeStatus.of(msg))
+        self.status.update({name: status for name, status in NodeStatus.of(msg).items()
+                            if status.hardware_id in ("", f"{self._namespace}/{name}")})
 
 
 # ---- the run ------------------------------------------------------------------------------
@@ -406,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, help="run folder (default runs/<date>-<time>-<mode>)")
     parser.add_argument("--real-time-factor", type=float,
                         help="realtime mode: sim time per wall time")
+    parser.add_argument("--domain-id", type=int,
+                        help="DDS domain of the run (default: ROS_DOMAIN_ID if set, else a "
+                             "free one of 200..232)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
@@ -451,8 +502,13 @@ class Launch:
         log_dir.mkdir(parents=True, exist_ok=True)
         params_file = (self.out / "params.yaml").resolve()
         write_params(params_file, self.params)
+        domain_id, source = graph_domain(self.args.domain_id)
+        namespace = f"/hoop_{os.getpid()}"
+        (self.out / "graph.json").write_text(json.dumps(
+            {"domain_id": domain_id, "domain_from": source, "namespace": namespace}) + "\n")
+        self.log(f"DDS domain {domain_id} ({source}), graph namespace {namespace}")
         env = dict(os.environ, ROS_LOG_DIR=str((log_dir / "ros").resolve()),
-                   PYTHONUNBUFFERED="1")
+                   PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(domain_id))
         sim = self.settings[SIM]
         duration = "until stopped" if sim.n_ticks is None else \
             f"{sim.n_ticks * sim.control_period:g} s"
@@ -462,12 +518,12 @@ class Launch:
         monitor = None
         try:
             for node in GRAPH:  # before any thread of ours: see _child_setup
-                self.children[node.name] = Child(node, params_file, log_dir, env)
-            monitor = Monitor()
+                self.children[node.name] = Child(node, params_file, log_dir, env, namespace)
+            monitor = Monitor(domain_id, namespace)
             code = self._watch(monitor)
-        except KeyboardInterrupt:
-            self.log("Ctrl-C: stopping")
-            code = EXIT_INTERRUPTED
+        except Stopped as stop:
+            self.log(f"{stop}: stopping")
+            code = EXIT_INTERRUPTED[stop.signum]
         finally:
             exits = self._stop_all()
             if monitor is not None:
@@ -600,6 +656,8 @@ class Launch:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run hoop-launch; returns the exit code."""
     args = build_parser().parse_args(argv)
+    for signum in EXIT_INTERRUPTED:  # whatever the inherited disposition (SIG_IGN too)
+        signal.signal(signum, _raise_stopped)
     try:
         return Launch(args).run()
     except LaunchError as exc:

@@ -53,16 +53,19 @@ from hoop_sim.sim_node import SimArm
 
 @dataclass(frozen=True)
 class NodeStatus:
-    """One node's last /diagnostics status: level (0 OK, 1 WARN, 2 ERROR), message, values."""
+    """One node's last /diagnostics status: level (0 OK, 1 WARN, 2 ERROR), message, values,
+    hardware_id (the node's fully qualified name)."""
 
     level: int
     message: str
     values: dict[str, str] = field(default_factory=dict)
+    hardware_id: str = ""
 
     @staticmethod
     def of(msg: object) -> dict[str, NodeStatus]:
         """The statuses of a DiagnosticArray by name (levels as ints)."""
-        return {s.name: NodeStatus(ord(s.level), s.message, {kv.key: kv.value for kv in s.values})
+        return {s.name: NodeStatus(ord(s.level), s.message, {kv.key: kv.value for kv in s.values},
+                                   s.hardware_id)
                 for s in msg.status}
 
     def number(self, key: str) -> float:

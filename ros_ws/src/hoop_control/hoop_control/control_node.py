@@ -1,8 +1,8 @@
 """``hoop_control``: the paper's controller (hoop_core HoopController) and the hoop state
 estimator, at the control rate.
 
-Inputs: /pole/joint_states (q_p, qp_dot: measured), and by estimator (hoop_control.
-hoop_estimators; both are subscribed, the other one is ignored): `camera` (default)
+Inputs: /pole/joint_states (q_p, qp_dot: measured), and by estimator (hoop_core.
+estimation.estimators; both are subscribed, the other one is ignored): `camera` (default)
 /hoop/pose_estimate (the vision node's PnP poses stamped with the exposure, published
 vision_latency later, "no estimate" frames included), `truth_samples`
 /hoop/contact_state_truth (the true hoop state, used only at the vision instants).
@@ -11,12 +11,13 @@ for), /hoop/contact_state (the estimate used for u: q_c and its rates; effort = 
 standard deviations of q_c (camera), header.frame_id "stale" while the camera estimate
 is stale; not published before the first estimate).
 
-Per tick, exactly as hoop_core.closed_loop.run_closed_loop: the estimator predicts from
-the previous tick (v_p, and u for the camera's trapezoid), takes the hoop inputs due by
-tick k (the sample of a vision instant, or the frames with exposure + latency <= t_k);
-u_k = HoopController.step(k T, estimate + measured pole state), u_k = 0 while there is
-no estimate yet (the first frame is late by the latency, and the camera's estimate waits
-for its rates: the second frame, or from tick 0 on the arm, handed the orbit's state).
+Per tick, the control tick of the offline loop (hoop_core.control.tick.ControlTick): the
+estimator predicts from the previous tick (v_p, and u for the camera's trapezoid), takes
+the hoop inputs due by tick k (the sample of a vision instant, or the frames with
+exposure + latency <= t_k); u_k = HoopController.step(k T, estimate + measured pole
+state), u_k = 0 while there is no estimate yet (the first frame is late by the latency,
+and the camera's estimate waits for its rates: the second frame, or from tick 0 on the
+arm, handed the orbit's state), the safe hold once the inputs have gone stale.
 
 Modes:
 - lockstep: message-driven. Tick k is computed as soon as its joint state and the hoop
@@ -92,19 +93,17 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from hoop_control.arm_mode import ArmInputs
-from hoop_control.hoop_estimators import ESTIMATORS, make_estimator
 from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
 from hoop_core.closed_loop import LoopTiming
-from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import (
     CONTROLLER_VARIANTS,
     ControllerConfig,
     HoopController,
     paper_gamma_dot_d,
 )
-from hoop_core.control.safe_hold import SafeHold
+from hoop_core.control.tick import ControlTick, stop_message
 from hoop_core.estimation.camera_estimator import HoopEstimate
-from hoop_core.estimation.loop_estimators import hold_output
+from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
 
@@ -208,9 +207,12 @@ class ControlNode(GraphNode):
         self.arm = None if s.arm is None else ArmInputs(ArmModeController(s.arm))
         # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
         self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
-        self.controller = HoopController(self.model, s.config)  # periodic LQR design
+        # On the arm, hoop_sim starts on the steady orbit: the camera is handed its state.
         self.estimator = make_estimator(s.estimator, self.model, s.control_period,
-                                        s.ticks_per_frame, s.latency, s.arm)
+                                        s.ticks_per_frame, s.latency,
+                                        None if s.arm is None else s.arm.orbit_prior())
+        self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
+                                self.estimator, s.control_period, s.hold_after)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)
@@ -223,14 +225,10 @@ class ControlNode(GraphNode):
         self._latest: tuple[int, np.ndarray, np.ndarray] | None = None  # realtime
         self._blocked_since_ns: int | None = None
         self._last_tick: int | None = None
-        self._last_v_p = np.zeros(2)
-        self._last_out = None
         self._commands = 0
         self._step_times_ns: list[int] = []
         self._idle_timer_periods = 0
         self._skipped_states = 0
-        self._hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
-        self._safe_hold: SafeHold | None = None  # once the inputs went stale (latched)
         self._idle_streak = 0  # realtime: timer periods in a row without a new pole state
         self._control_timer = None
         self.start_when_subscribed(self._subscribe_inputs)
@@ -386,7 +384,7 @@ class ControlNode(GraphNode):
             self._idle_timer_periods += 1
             self._idle_streak += 1
             silent = self._idle_streak * self.settings.control_period
-            if self._safe_hold is None and silent > self.settings.hold_after:
+            if self.tick.safe_hold is None and silent > self.settings.hold_after:
                 self._enter_safe_hold(f"no pole state for {silent:.3f} s", k, q_p)
             return
         self._idle_streak = 0
@@ -403,57 +401,45 @@ class ControlNode(GraphNode):
 
     # ---- the control step ------------------------------------------------------------------
     def _compute(self, k: int, q_p: np.ndarray, qp_dot: np.ndarray) -> None:
-        """Estimate, control law and outputs of tick k (as run_closed_loop)."""
-        T = self.settings.control_period
+        """The control tick k (`ControlTick`, as run_closed_loop), then the outputs."""
         started = time.perf_counter_ns()
-        command = None if self._last_out is None else (self._last_out.u, q_p, qp_dot)
-        estimate = self.estimator.step(k, self._last_v_p, command)
-        t = k * T
-        t_ns = k * self.settings.period_ns
-        if (self._safe_hold is None and estimate is not None and estimate.stale
-                and estimate.age > self.settings.hold_after):
-            self._enter_safe_hold(f"hoop estimate stale for {estimate.age:.3f} s", k, q_p)
-        if estimate is None:
-            out = hold_output(self.model.m)
-            self._hold_ticks += 1
-        else:
-            q_est = np.concatenate([estimate.q_c, q_p])
-            nu_est = np.concatenate([estimate.nu_h, qp_dot])
-            if self._safe_hold is not None:
-                out = dataclasses.replace(hold_output(self.model.m),
-                                          u=self._safe_hold.u(q_est, nu_est))
-            else:
-                try:
-                    out = self.controller.step(t, q_est, nu_est)
-                except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
-                    self._stop(f"controller: {error} at t = {t:.3f} s")
-                    return
+        result = self.tick.step(k, q_p, qp_dot)
+        if result.safe_hold_began is not None:
+            self._say_safe_hold()
+        if result.out is None:
+            self._stop(result.stop_reason)
+            return
+        out = result.out
         tau = None
         if self.arm is not None:
             try:
                 tau = self.arm.torques(k, out.u).tau
             except np.linalg.LinAlgError as error:
-                self._stop(f"controller: inertia shaping: {error} at t = {t:.3f} s")
+                self._stop(stop_message(f"inertia shaping: {error}",
+                                        k * self.settings.control_period))
                 return
             for event in self.arm.controller.events():
                 self.get_logger().warning(event)
+        t_ns = k * self.settings.period_ns
         self._pub_effort.publish(joint_state(t_ns, self._pole_names, effort=out.u))
         if tau is not None:
             self._pub_arm.publish(joint_state(t_ns, self._joint_names, effort=tau))
-        if estimate is not None:
-            self._pub_estimate.publish(contact_estimate(t_ns, estimate, q_est, nu_est,
-                                                        self.model))
-        self._last_tick, self._last_v_p, self._last_out = k, out.v_p, out
+        if result.estimate is not None:
+            self._pub_estimate.publish(contact_estimate(t_ns, result.estimate, result.q_est,
+                                                        result.nu_est, self.model))
+        self._last_tick = k
         self._commands += 1
         self._step_times_ns.append(time.perf_counter_ns() - started)
 
     def _enter_safe_hold(self, why: str, k: int, q_p: np.ndarray) -> None:
-        """Inputs stale: from now on hold the pole still at q_p (hoop_core.control.
-        safe_hold; the hoop is released to its fate) and say so."""
-        t = k * self.settings.control_period
-        self._safe_hold = SafeHold(self.model, q_p.copy(), why, t)
-        self.get_logger().error(f"safe hold from t = {t:.3f} s: {why}; the pole is held "
-                                f"still, the hoop released")
+        """Pole states silent (realtime): from now on hold the pole still at q_p."""
+        self.tick.enter_safe_hold(why, k, q_p)
+        self._say_safe_hold()
+
+    def _say_safe_hold(self) -> None:
+        hold = self.tick.safe_hold
+        self.get_logger().error(f"safe hold from t = {hold.since:.3f} s: {hold.reason}; the "
+                                f"pole is held still, the hoop released")
         self.publish_diagnostics()
 
     def _stop(self, reason: str) -> None:
@@ -481,10 +467,11 @@ class ControlNode(GraphNode):
             q_c, nu_h = estimate.q_c, estimate.nu_h
             values.update(estimate_age=estimate.age, gamma_dot=nu_h[0], psi=q_c[1],
                           z_o=q_c[2], phi=q_c[4])
-        values.update(self.estimator.values(), hold_ticks=self._hold_ticks)
-        if self._last_out is not None:
-            values.update(xi_norm=float(np.linalg.norm(self._last_out.xi)),
-                          eta_norm=float(np.linalg.norm(self._last_out.eta)))
+        values.update(self.estimator.values(), hold_ticks=self.tick.hold_ticks)
+        last = self.tick.last_out
+        if last is not None:
+            values.update(xi_norm=float(np.linalg.norm(last.xi)),
+                          eta_norm=float(np.linalg.norm(last.eta)))
         if s.mode == "realtime":
             values.update(idle_timer_periods=self._idle_timer_periods,
                           skipped_states=self._skipped_states)
@@ -496,9 +483,10 @@ class ControlNode(GraphNode):
         if self.stop_reason is not None:
             values["stop_reason"] = self.stop_reason
             return ERROR, f"stopped: {self.stop_reason}", values
-        if self._safe_hold is not None:
-            values.update(safe_hold=self._safe_hold.reason, safe_hold_since=self._safe_hold.since)
-            return WARN, f"safe hold: {self._safe_hold.reason}", values
+        hold = self.tick.safe_hold
+        if hold is not None:
+            values.update(safe_hold=hold.reason, safe_hold_since=hold.since)
+            return WARN, f"safe hold: {hold.reason}", values
         if self._commands and self.estimator.stale:
             return WARN, "running, hoop estimate stale", values
         if self.arm is not None and self.arm.controller.warning:

@@ -26,9 +26,9 @@ from hoop_graph.msg_conv import (
 from hoop_graph.testing import GraphPeer, fresh_domain_id, start_node, stop_node, write_params
 from sensor_msgs.msg import JointState
 
-from hoop_control.hoop_estimators import CameraEstimator
 from hoop_core import HoopPoleModel, Params
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.estimation.estimators import CameraEstimator
 from hoop_core.estimation.hoop_propagator import HoopStatePropagator
 from hoop_core.params import CONTACT_COORDS
 from hoop_core.scenario import initial_state

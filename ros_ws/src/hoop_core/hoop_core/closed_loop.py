@@ -1,15 +1,16 @@
 """Offline closed loop (no ROS): plant integrated finely, controller sampled with
 zero-order hold, hoop measured at the vision rate and propagated in between.
 
-Timing per control tick k (t_k = k T): the hoop estimator takes its measurement of the
-true state (`hoop_core.estimation.loop_estimators`: by default the true hoop state when
-t_k is a vision instant; or the camera chain); the controller computes u_k from (hoop
-estimate, measured pole state), u_k = 0 while the estimator has no estimate yet (the
-camera's, until its rate estimates are known: its second frame, unless it was handed a
-prior at t = 0); the plant integrates [t_k, t_k+1] with u_k held; the
-estimator predicts with v_p.
+Timing per control tick k (t_k = k T): the offline sensors hand the estimator the
+tick's inputs from the true state (`hoop_core.estimation.loop_estimators`: by default
+the true hoop state at the vision instants; or the camera chain); the control tick
+(`hoop_core.control.tick.ControlTick`, the one the ROS node runs) gives u_k from the
+estimate and the measured pole state (u_k = 0 while the estimator has no estimate yet:
+the camera's, until its rates are known, its second frame, unless it was handed a prior
+at t = 0; the safe hold once the estimate has been stale for hold_after); the plant
+integrates [t_k, t_k+1] with u_k held.
 The plant is the model (`hoop_core.plant.ModelPlant`) or any `hoop_core.plant.Plant`
-(MuJoCo's contact world).
+(MuJoCo's contact world, TALOS's arm).
 """
 
 from __future__ import annotations
@@ -21,13 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import HoopController
-from hoop_core.estimation.loop_estimators import (
-    LoopEstimator,
-    TruthSampleEstimator,
-    hold_output,
-)
+from hoop_core.control.tick import ControlTick
+from hoop_core.estimation.loop_estimators import LoopEstimator, TruthSampleEstimator
 from hoop_core.integrate import COMPLETED, ButcherTableau, Trajectory, integration_method
 from hoop_core.model import HoopPoleModel
 from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant, Plant, model_acceleration
@@ -89,13 +86,16 @@ def run_closed_loop(
     progress: Callable[[float], None] | None = None,
     record_contact: bool = True,
     estimator: LoopEstimator | None = None,
+    hold_after: float = math.inf,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
     domain or the controller its own. plant: a model (integrated at timing.plant_dt by
     timing.plant_method, `ModelPlant`) or a `Plant`. extra holds the RECORDED series per tick,
     the plant's diagnostics per tick (by their names) and `wall_time` [s]. contact_*
     (normal force [N], friction ratio) are the model's, from its accelerations, when
-    record_contact is set. estimator: the hoop estimator (default TruthSampleEstimator)."""
+    record_contact is set. estimator: the hoop sensors and estimator (default
+    TruthSampleEstimator); hold_after [s]: the safe hold begins once the estimate has been
+    stale that long (`ControlTick`; default never)."""
     timing = timing or LoopTiming()
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
@@ -110,22 +110,17 @@ def run_closed_loop(
         estimator = TruthSampleEstimator(model, T, timing.ticks_per_frame)
     series = (*RECORDED, *step.diagnostics)
     rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *series)}
+    tick = ControlTick(model, controller, estimator.estimator, T, hold_after)
     reason = COMPLETED
     started = time.perf_counter()
     for k in range(n_ticks + 1):
         t = k * T
-        hoop = estimator.estimate(k, q, nu)
-        if hoop is None:
-            q_est, nu_est = np.full(model.nq, np.nan), np.full(model.nv, np.nan)
-            out = hold_output(model.m)
-        else:
-            q_est = np.concatenate([hoop[0], q[5:]])
-            nu_est = np.concatenate([hoop[1], nu[2:]])
-            try:
-                out = controller.step(t, q_est, nu_est)
-            except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
-                reason = f"controller: {error} at t = {t:.3f} s"
-                break
+        estimator.deliver(k, q, nu)
+        result = tick.step(k, q[5:], nu[2:])
+        if result.out is None:
+            reason = result.stop_reason
+            break
+        out, q_est, nu_est = result.out, result.q_est, result.nu_est
         if record_contact:
             wrench = model.contact_wrench(q, nu, model_acceleration(plant, q, nu, out.u))
             normal, friction = wrench.normal, wrench.friction_ratio
@@ -146,7 +141,6 @@ def run_closed_loop(
             reason = f"plant: {step.violation} at t = {t + T:.3f} s"
             break
         q, nu = step.q, step.nu
-        estimator.predict(k, out.v_p, out.u)
         if progress is not None and (k + 1) % 200 == 0:
             progress((k + 1) * T)
     wall = time.perf_counter() - started

@@ -99,7 +99,7 @@ def run_point(camera: CameraConfig, duration: float, seed: int,
         "gamma_dot_est_rms": estimation["gamma_rate_tail_rms"],
         "psi_est_rms": estimation["psi_tail_rms"],
         "psi_dot_est_rms": estimation["psi_rate_tail_rms"],
-        "frames": dataclasses.asdict(estimator.estimator.counters),
+        "frames": dataclasses.asdict(estimator.estimator.core.counters),
         "pnp_failures": estimator.sensor.pnp_failures,
     }
 

@@ -178,15 +178,19 @@ def test_the_estimate_waits_for_its_rates_and_they_match_their_covariance(seed) 
     first: list[tuple[np.ndarray, np.ndarray]] = []
 
     class Watch:  # the estimator, recording the filter's rate std at the first estimate
-        def estimate(self, k, q, nu):
-            hoop = camera.estimate(k, q, nu)
-            if hoop is not None and not first:
-                cov = camera.estimator.filter.covariance
-                first.append((hoop[1] - nu[:2], np.sqrt(np.diag(cov)[5:])))
-            return hoop
+        def __init__(self) -> None:
+            self.estimator = self
 
-        def predict(self, k, v_p, u):
-            camera.predict(k, v_p, u)
+        def deliver(self, k, q, nu):
+            camera.deliver(k, q, nu)
+            self._nu_h = nu[:2]
+
+        def step(self, k, v_p, command=None):
+            hoop = camera.estimator.step(k, v_p, command)
+            if hoop is not None and not first:
+                cov = camera.estimator.core.filter.covariance
+                first.append((hoop.nu_h - self._nu_h, np.sqrt(np.diag(cov)[5:])))
+            return hoop
 
     run = run_closed_loop(model, HoopController(model, config), *initial_state(model),
                           FIRST * T, record_contact=False, estimator=Watch())
@@ -194,7 +198,8 @@ def test_the_estimate_waits_for_its_rates_and_they_match_their_covariance(seed) 
     error, std = first[0]
     assert (std < np.array(START_RATE_STD)).all()
     assert (np.abs(error) < 3.0 * std).all(), (error, std)
-    assert camera.estimator.counters.fused == 2 and camera.estimator.counters.gated == 0
+    assert camera.estimator.core.counters.fused == 2
+    assert camera.estimator.core.counters.gated == 0
 
 
 def test_a_handover_prior_gives_the_estimate_from_the_first_tick(truth_run) -> None:
@@ -258,7 +263,7 @@ def test_closed_loop_on_the_camera_meets_the_objectives() -> None:
     rms = estimation_summary(run)
     assert rms["gamma_rate_tail_rms"] < 3e-3 and rms["psi_tail_rms"] < 2e-3
     assert rms["z_o_tail_rms"] < 1e-4
-    assert estimator.estimator.counters.fused == run.t.size // TPF  # the last one not due
+    assert estimator.estimator.core.counters.fused == run.t.size // TPF  # the last one not due
     held = slice(0, FIRST)  # no estimate until the rates are known: u = 0
     assert np.isnan(run.extra["xi"][held]).all() and (run.u[held] == 0.0).all()
     assert not np.isnan(run.extra["xi"][FIRST]).any()

@@ -176,7 +176,7 @@ class GraphNode(Node):
                 for topic, want in self._wanted_subscribers.items()
                 if (have := self._graph_publishers[topic].get_subscription_count()) < want
             ]
-            if not missing:
+            if not missing and self.check_foreign_publishers():
                 timer.cancel()
                 self.get_logger().info("all expected subscribers are up: starting")
                 on_ready()
@@ -195,16 +195,54 @@ class GraphNode(Node):
         """(level, message, key values) of this node's status."""
         raise NotImplementedError
 
+    def foreign_publishers(self) -> list[str]:
+        """The publishers on this node's subscribed topics that are not of its graph: a
+        node in another namespace than this node's (hoop-launch runs each graph in a
+        namespace of its own) and not named in allowed_publishers; as text."""
+        mine = self.get_namespace()
+        allowed = set(self.params["allowed_publishers"].split())
+        found = []
+        for topic in sorted({s.topic_name for s in self.subscriptions}):
+            for info in self.get_publishers_info_by_topic(topic):
+                ns = info.node_namespace
+                full = f"{ns.rstrip('/')}/{info.node_name}"
+                if ns == mine or info.node_name in allowed or full in allowed:
+                    continue
+                gid = "".join(f"{b:02x}" for b in info.endpoint_gid[:16])
+                found.append(f"{full} on {topic} (gid {gid})")
+        return found
+
+    def graph_node_name(self, name: str) -> str:
+        """The fully qualified name of the graph's node `name` (in our namespace): what
+        its /diagnostics status carries as hardware_id."""
+        return f"{self.get_namespace().rstrip('/')}/{name}"
+
+    def check_foreign_publishers(self) -> bool:
+        """Fail (naming them) if a foreign publisher is on one of our topics; True if
+        none is."""
+        if self.exit_code is not None:
+            return False
+        found = self.foreign_publishers()
+        if found:
+            domain = self.context.get_domain_id()
+            self.fail(f"foreign publisher(s) not of this graph (namespace "
+                      f"{self.get_namespace()}): {'; '.join(found)}. Another graph on DDS "
+                      f"domain {domain}? Give each its own (hoop-launch does by default; "
+                      f"--domain-id), or name a deliberate peer in allowed_publishers")
+        return not found
+
     def publish_diagnostics(self) -> None:
-        """Publish one DiagnosticArray (stamped with the node clock, i.e. sim time)."""
+        """Publish one DiagnosticArray (stamped with the node clock, i.e. sim time); first
+        look for foreign publishers on our topics (`check_foreign_publishers`)."""
+        if self.exit_code is None:
+            self.check_foreign_publishers()
         level, message, values = self.diagnostic_status()
         values = {**values, **self.inputs.diagnostic_values(),
                   "clock_jumps_back": self.clock_jumps_back}
         if self.inputs.drops_since_last_report() and level == OK:
             level, message = WARN, f"{message}; dropping bad input ({self.inputs.last_dropped})"
-        status = DiagnosticStatus(
-            level=level, name=self.get_name(), message=message, hardware_id=self.get_name()
-        )
+        status = DiagnosticStatus(level=level, name=self.get_name(), message=message,
+                                  hardware_id=self.get_fully_qualified_name())
         status.values = [KeyValue(key=k, value=format_value(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
@@ -292,14 +330,14 @@ def run_node(make_node: Callable[[], GraphNode], package: str,
 class BackgroundNode:
     """A node in its own context, spun by an executor in a daemon thread (for tools and
     tests that talk to a graph from the outside); `close()` stops it. domain_id None: the
-    environment's ROS_DOMAIN_ID. rclpy installs no signal handlers: Ctrl-C stays the
-    caller's."""
+    environment's ROS_DOMAIN_ID; namespace: the node's (a graph's, to be of it). rclpy
+    installs no signal handlers: Ctrl-C stays the caller's."""
 
-    def __init__(self, name: str, domain_id: int | None) -> None:
+    def __init__(self, name: str, domain_id: int | None, namespace: str | None = None) -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=namespace)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, daemon=True)

@@ -237,6 +237,11 @@ WAIT_SPEC = ParamSpec("wait_for_subscribers", Parameter.Type.STRING,
 ARM_WAIT_SPEC = ParamSpec("arm_wait_for_subscribers", Parameter.Type.STRING,
                           "plant talos_arm: entries of the start-up handshake replacing or "
                           "adding to wait_for_subscribers (same format)")
+ALLOWED_PUBLISHERS_SPEC = ParamSpec(
+    "allowed_publishers", Parameter.Type.STRING,
+    "node names (space separated, plain or fully qualified) allowed to publish on this "
+    "node's input topics from outside its graph's namespace; any other such publisher is "
+    "foreign (another graph on the same DDS domain) and stops the node")
 COMMON_SPECS = (
     ParamSpec("diagnostics_period", Parameter.Type.DOUBLE,
               "wall-clock period of the /diagnostics messages", "s", 0.05, 60.0),
@@ -246,6 +251,7 @@ COMMON_SPECS = (
     ARM_WAIT_SPEC,
     ParamSpec("executor", Parameter.Type.STRING, "rclpy executor of the node process",
               choices=EXECUTORS),
+    ALLOWED_PUBLISHERS_SPEC,
 )
 
 

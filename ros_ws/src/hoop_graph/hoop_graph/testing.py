@@ -5,12 +5,10 @@ own (used by the node packages' tests and tests/ros).
 
 from __future__ import annotations
 
-import fcntl
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -20,31 +18,16 @@ from typing import Any
 import yaml
 
 from hoop_graph.contract import GRAPH_QOS
+from hoop_graph.domains import claim_domain
 from hoop_graph.node import BackgroundNode
 
-DOMAIN_IDS = range(1, 100)  # hoop_bringup's own tests use 100..199
-_DOMAIN_LOCKS = Path(tempfile.gettempdir()) / "hoop_ros_domains"
-_held: list[int] = []  # lock files of the domains this process uses (kept to its exit)
+DOMAIN_IDS = range(1, 100)  # hoop_bringup's own tests use 100..199, hoop-launch 200..232
 
 
 def fresh_domain_id() -> int:
-    """A DDS domain id of DOMAIN_IDS that no other process using this function holds: each
-    id is locked (flock on a file under the temp dir) until this process exits, so that
-    test runs of several processes at once never share a domain. Falls back to a
-    pid-based id when every one is taken."""
-    _DOMAIN_LOCKS.mkdir(exist_ok=True)
-    start = os.getpid() % len(DOMAIN_IDS)
-    for i in range(len(DOMAIN_IDS)):
-        domain = DOMAIN_IDS[(start + i) % len(DOMAIN_IDS)]
-        fd = os.open(_DOMAIN_LOCKS / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue
-        _held.append(fd)
-        return domain
-    return DOMAIN_IDS[start]
+    """A DDS domain id of DOMAIN_IDS that no other process holds (`domains.claim_domain`):
+    test runs of several processes at once never share a domain."""
+    return claim_domain(DOMAIN_IDS)
 
 
 def graph_env(domain_id: int) -> dict[str, str]:

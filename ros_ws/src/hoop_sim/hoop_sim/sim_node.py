@@ -105,14 +105,12 @@ from hoop_core.params import CONTACT_COORDS, Params
 from hoop_core.plant import ModelPlant, PlantStep, model_acceleration
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_sim.markers import SceneMarkers
+from hoop_sim.pacing import HISTOGRAM_BIN_NS, RealtimePacing
 
 NODE_NAME = "hoop_sim"
 CONTROLLER_NODE = "hoop_control"  # whose stop_reason on /diagnostics ends the run
 PHYSICS = ("model", "mujoco")
 _WATCHDOG_PERIOD_S = 0.05
-_MISSED_TICK_RATIO = 1.5  # a timer period this many times the nominal one skipped ticks
-_HISTOGRAM_BIN_NS = 10_000  # 10 us bins of the timing statistics
-_JITTER_HISTOGRAM_NS = 50_000_000  # tick period jitter counted within +-50 ms
 _WAIT_HISTOGRAM_NS = 100_000_000  # lockstep command waits counted up to 100 ms
 
 PHYSICS_SPEC = ParamSpec("physics", Parameter.Type.STRING,
@@ -301,18 +299,12 @@ class SimNode(GraphNode):
         self._theta_dot = math.nan
         self._theta_dot_min = math.inf
         self._window = (0, 0)  # (wall ns, tick) at the last diagnostics
-        self._command_waits = Histogram(0, _WAIT_HISTOGRAM_NS, _HISTOGRAM_BIN_NS)
+        self._command_waits = Histogram(0, _WAIT_HISTOGRAM_NS, HISTOGRAM_BIN_NS)
         self._awaiting_since_ns = 0
         self._latest_command_ns = -1
         self._latest_command = self.u
         self._next: PlantStep | None = None  # realtime: the state of tick k + 1, integrated
-        self._held_ticks = 0
-        self._first_held_tick: int | None = None
-        self._late_commands = 0
-        self._last_timer_ns: int | None = None
-        self._timer_periods = 0
-        self._jitter = Histogram(-_JITTER_HISTOGRAM_NS, _JITTER_HISTOGRAM_NS, _HISTOGRAM_BIN_NS)
-        self._missed_ticks = 0
+        self._pacing = RealtimePacing()
         self.start_when_subscribed(self._start)
 
     def _start_arm_plant(self, arm: SimArm) -> tuple[ArmTorquePlant, PlantStep]:
@@ -470,13 +462,14 @@ class SimNode(GraphNode):
         if t_ns > self._latest_command_ns:
             self._latest_command_ns, self._latest_command = t_ns, u
         if t_ns < tick_ns:
-            self._late_commands += 1  # its tick was already integrated with a held command
+            self._pacing.late_commands += 1  # its tick was integrated with a held command
         elif t_ns == tick_ns and self._next is None and not self._final():
             self._next = self._integrate(u)  # published at the next timer tick
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name != CONTROLLER_NODE or status.level != DiagnosticStatus.ERROR:
+            if (status.hardware_id != self.graph_node_name(CONTROLLER_NODE)
+                    or status.level != DiagnosticStatus.ERROR):  # another graph's: ignored
                 continue
             reason = next((kv.value for kv in status.values if kv.key == "stop_reason"), "")
             if reason and self._started_ns is not None:
@@ -486,22 +479,12 @@ class SimNode(GraphNode):
     def _realtime_tick(self) -> None:
         """Publish the state of the next tick (integrated when its command came, or now
         with the last command held)."""
-        now = self.steady_ns()
-        if self._last_timer_ns is not None:
-            period = now - self._last_timer_ns
-            nominal = self._tick_timer.timer_period_ns
-            self._timer_periods += 1
-            self._jitter.add(period - nominal)
-            if period > _MISSED_TICK_RATIO * nominal:
-                self._missed_ticks += round(period / nominal) - 1
-        self._last_timer_ns = now
+        self._pacing.timer_fired(self.steady_ns(), self._tick_timer.timer_period_ns)
         if self._final():
             self._finish(COMPLETED)
             return
         if self._next is None:
-            self._held_ticks += 1
-            if self._first_held_tick is None:
-                self._first_held_tick = self.k
+            self._pacing.held(self.k)
             self._next = self._integrate(self._latest_command)
             if self._next is None:
                 return
@@ -532,14 +515,7 @@ class SimNode(GraphNode):
             p50, p99 = self._command_waits.percentiles_ms((50, 99))
             values.update(command_wait_ms_p50=p50, command_wait_ms_p99=p99)
         else:
-            p1, p50, p99 = self._jitter.percentiles_ms((1, 50, 99))
-            values.update(
-                tick_jitter_ms_p1=p1, tick_jitter_ms_p50=p50, tick_jitter_ms_p99=p99,
-                timer_periods=self._timer_periods, missed_ticks=self._missed_ticks,
-                held_ticks=self._held_ticks, late_commands=self._late_commands,
-                first_held_time=(-1.0 if self._first_held_tick is None
-                                 else self._first_held_tick * T),
-            )
+            values.update(self._pacing.values(T))
         if self.exit_code not in (None, 0):
             return ERROR, self.error_message, values
         if self.stop_reason is not None:

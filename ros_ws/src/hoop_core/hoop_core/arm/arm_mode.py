@@ -38,6 +38,7 @@ from hoop_core.arm.inertia_shaping import (
 )
 from hoop_core.arm.plant import coupled_state, joint_limit_violation
 from hoop_core.arm.talos import PoleMount, PoleState, TalosArm, grasp_offset
+from hoop_core.estimation.camera_estimator import Prior, handover_prior
 from hoop_core.model import HoopPoleModel
 
 SINGULAR_RATIO = 0.25  # manipulability / nominal below which a posture counts as singular
@@ -84,6 +85,12 @@ class ArmSetup:
         seconds) put onto the arm by inverse kinematics (`coupled_state`)."""
         model = HoopPoleModel(self.scenario.params, "xy_rxry")
         return coupled_state(arm, model, *steady_orbit_state(self.scenario))
+
+    def orbit_prior(self) -> Prior:
+        """The camera estimator's hand-over prior of the hoop on the steady orbit (where
+        the graph's arm starts: `camera_estimator.handover_prior`)."""
+        q0, nu0 = steady_orbit_state(self.scenario)
+        return handover_prior(q0[:5], nu0[:2])
 
     def make_shaping(self, arm: TalosArm) -> InertiaShapingController:
         """The inertia shaping onto Table I's apparent pole with the scenario's hoop,

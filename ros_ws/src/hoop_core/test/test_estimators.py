@@ -1,15 +1,15 @@
-"""hoop_control's estimators without ROS: the truth samples as the core's propagator,
+"""The hoop estimators without ROS: the truth samples as the core's propagator,
 what lockstep waits for, and the camera wrapper's diagnostics."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from hoop_control.hoop_estimators import CameraEstimator, TruthSamples, make_estimator
 from hoop_core import HoopPoleModel, Params
 from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.feasibility import DEFAULT_ARM_SCENARIO, steady_orbit_state
 from hoop_core.estimation.camera_estimator import HANDOVER_STD
+from hoop_core.estimation.estimators import CameraEstimator, TruthSamples, make_estimator
 from hoop_core.estimation.hoop_propagator import HoopStatePropagator
 from hoop_core.scenario import initial_state
 
@@ -62,7 +62,7 @@ def test_camera_on_the_arm_starts_from_the_orbit_handed_over() -> None:
     off the orbit): an estimate from tick 0, fresh; without the arm, none before frames."""
     setup = ArmSetup.named(DEFAULT_ARM_SCENARIO)
     model = HoopPoleModel(setup.scenario.params, "xy_rxry")
-    est = make_estimator("camera", model, T, 4, 0.01, setup)
+    est = make_estimator("camera", model, T, 4, 0.01, setup.orbit_prior())
     first = est.step(0, np.zeros(2))
     q0, nu0 = steady_orbit_state(setup.scenario)
     assert first is not None and not first.stale and not est.stale

@@ -1,11 +1,12 @@
-"""The hoop state estimators of hoop_control behind one interface (ROS-free: the node
-translates messages and calls these; tested without ROS).
+"""The hoop state estimators behind one interface (`HoopEstimator`), shared by
+hoop_control (which translates messages and calls these) and the offline loop (whose
+emulated sensors feed them the same inputs: `hoop_core.estimation.loop_estimators`).
 
-Per tick k the node calls, in this order: `pole(k, q_p)` for every pole state it
+Per tick k the caller hands over, in this order: `pole(k, q_p)` for every pole state it
 receives, `sample(k, ...)` / `frame(k_e, ...)` for every hoop input it receives,
-`awaited(k)` (lockstep: tick k is computed only once it is None), then
-`step(k, v_p, command)` -> the estimate of tick k (None: no estimate yet, the node holds
-u = 0). `values()` gives the diagnostics.
+`awaited(k)` (lockstep: tick k is computed only once it is None); then the control tick
+(`hoop_core.control.tick.ControlTick`) calls `step(k, v_p, command)` -> the estimate of
+tick k (None: no estimate yet). `values()` gives the diagnostics.
 
 - `TruthSamples` (`truth_samples`): the true hoop state (/hoop/contact_state_truth) at
   the vision instants, propagated with v_p in between (HoopStatePropagator), as
@@ -24,18 +25,16 @@ u = 0). `values()` gives the diagnostics.
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
-from hoop_core.arm.arm_mode import ArmSetup
-from hoop_core.arm.feasibility import steady_orbit_state
 from hoop_core.estimation.camera_estimator import (
     FILTER_CONFIG,
     CameraHoopEstimator,
     HoopEstimate,
     Pose,
     Prior,
-    handover_prior,
 )
 from hoop_core.estimation.hoop_filter import HoopFilterConfig
 from hoop_core.estimation.hoop_propagator import HoopStatePropagator
@@ -43,6 +42,41 @@ from hoop_core.model import HoopPoleModel
 
 ESTIMATORS = ("truth_samples", "camera")
 Command = tuple[np.ndarray, np.ndarray, np.ndarray]  # (u of tick k-1, q_p, qp_dot of tick k)
+
+
+class HoopEstimator(Protocol):
+    """What the control tick and its callers need of a hoop estimator (module docstring).
+    Ticks k are control ticks (t = k T); q_c = (gamma, psi, z_o, theta, phi) [rad, m];
+    nu_h = (gamma_dot, psi_dot) [rad/s]."""
+
+    name: str
+    estimate: HoopEstimate | None
+
+    def pole(self, k: int, q_p: np.ndarray) -> None:
+        """The measured pole coordinates of tick k."""
+
+    def sample(self, k: int, q_c: np.ndarray, nu_h: np.ndarray) -> None:
+        """A sample of the true hoop state at tick k."""
+
+    def frame(self, k_e: int, pose: Pose | None) -> None:
+        """The camera frame exposed at tick k_e (None: no pose)."""
+
+    def awaited(self, k: int) -> str | None:
+        """What tick k still waits for (lockstep), None once it can be computed."""
+
+    def ahead(self, k: int) -> bool:
+        """Inputs for tick k or later are buffered."""
+
+    def step(self, k: int, v_p: np.ndarray, command: Command | None = None
+             ) -> HoopEstimate | None:
+        """The estimate of tick k after the previous tick's v_p [rad/s^2] and command."""
+
+    @property
+    def stale(self) -> bool:
+        """The estimate has not been corrected by a measurement for too long."""
+
+    def values(self) -> dict[str, object]:
+        """Diagnostics."""
 
 
 class TruthSamples:
@@ -166,16 +200,12 @@ class CameraEstimator:
 
 
 def make_estimator(name: str, model: HoopPoleModel, control_period: float,
-                   ticks_per_frame: int, latency: float, arm: ArmSetup | None = None
+                   ticks_per_frame: int, latency: float, prior: Prior | None = None
                    ) -> TruthSamples | CameraEstimator:
-    """The estimator named `name` (one of ESTIMATORS); arm: the arm's setup (plant
-    talos_arm), whose steady orbit hands the camera estimator its prior."""
+    """The estimator named `name` (one of ESTIMATORS); prior: the camera estimator's
+    hand-over prior (e.g. `ArmSetup.orbit_prior`: the arm starts on its steady orbit)."""
     if name == "truth_samples":
         return TruthSamples(model, control_period, ticks_per_frame)
     if name == "camera":
-        prior = None
-        if arm is not None:  # hoop_sim starts there (ArmSetup.orbit_start)
-            q0, nu0 = steady_orbit_state(arm.scenario)
-            prior = handover_prior(q0[:5], nu0[:2])
         return CameraEstimator(model, control_period, ticks_per_frame, latency, prior=prior)
     raise ValueError(f"unknown estimator {name!r}; expected one of {ESTIMATORS}")

@@ -1,0 +1,120 @@
+"""One control tick, shared by the offline loop (`hoop_core.closed_loop.run_closed_loop`),
+the studies that run it, and the ROS node (`hoop_control`): estimate -> the law, the hold
+or the safe hold -> the output, or the reason the tick stopped.
+
+Per tick k (t_k = k T), once the estimator has been handed the tick's inputs (the
+measured pole state, the hoop's samples or frames: `hoop_core.estimation.estimators`):
+
+1. the estimate of tick k: `estimator.step(k, v_p, command)` with the previous tick's
+   commanded hoop acceleration v_p and its input u held over the period (with this
+   tick's pole state, for the camera's trapezoid prediction);
+2. the safe hold begins (latched) once the estimate has been stale for longer than
+   `hold_after` [s] (`enter_safe_hold` lets the caller begin it for other reasons, e.g.
+   the node's pole states going silent in real time);
+3. the output: without an estimate yet, `hold_output` (u = 0); in the safe hold, the
+   pole held still (`SafeHold`); otherwise the law `HoopController.step(t_k, q, nu)` on
+   the estimate and the measured pole state. A law leaving its domain (or a singular
+   matrix) ends the tick with `stop_reason` ("controller: ... at t = ... s") and no
+   output: the caller stops commanding.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hoop_core.control.backstepping import HoopControlDomainError
+from hoop_core.control.controller import ControlOutput, HoopController
+from hoop_core.control.safe_hold import SafeHold
+from hoop_core.estimation.camera_estimator import HoopEstimate
+from hoop_core.estimation.estimators import HoopEstimator
+from hoop_core.model import HoopPoleModel
+
+# What the law may raise on a state outside its domain: the tick's stop.
+LAW_ERRORS = (HoopControlDomainError, ValueError, np.linalg.LinAlgError)
+
+
+def hold_output(m: int) -> ControlOutput:
+    """The output of a tick without a hoop estimate: u = 0 on the m pole coordinates (and
+    v_p = 0 for the prediction); xi and eta undefined (NaN)."""
+    zeros = np.zeros(m)
+    return ControlOutput(u=zeros, v_p=np.zeros(2), u_p=zeros, u_q=zeros,
+                         xi=np.full(3, np.nan), eta=np.full(2, np.nan))
+
+
+def stop_message(error: object, t: float) -> str:
+    """The stop reason of a law that failed at t [s]."""
+    return f"controller: {error} at t = {t:.3f} s"
+
+
+@dataclass(frozen=True)
+class TickResult:
+    """What one tick gives: out (None when stopped), the estimate used (None: none yet),
+    q_est, nu_est the state the law saw (the estimate and the measured pole; NaN without
+    an estimate), stop_reason (None unless the law failed), safe_hold_began (the reason,
+    on the tick the safe hold began)."""
+
+    out: ControlOutput | None
+    estimate: HoopEstimate | None
+    q_est: np.ndarray
+    nu_est: np.ndarray
+    stop_reason: str | None = None
+    safe_hold_began: str | None = None
+
+
+class ControlTick:
+    """The control tick (module docstring) around `controller` and `estimator` on
+    `model`; control_period T [s]; hold_after [s]: the longest stale estimate before the
+    safe hold (inf: never)."""
+
+    def __init__(self, model: HoopPoleModel, controller: HoopController,
+                 estimator: HoopEstimator, control_period: float,
+                 hold_after: float = math.inf) -> None:
+        if not (math.isfinite(control_period) and control_period > 0.0):
+            raise ValueError(f"control_period must be positive, got {control_period}")
+        if not hold_after > 0.0:
+            raise ValueError(f"hold_after must be positive, got {hold_after}")
+        self.model, self.controller, self.estimator = model, controller, estimator
+        self.control_period, self.hold_after = control_period, hold_after
+        self.safe_hold: SafeHold | None = None
+        self.last_out: ControlOutput | None = None
+        self.hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
+        self._nan_q, self._nan_nu = np.full(model.nq, np.nan), np.full(model.nv, np.nan)
+
+    def enter_safe_hold(self, why: str, k: int, q_p: np.ndarray) -> None:
+        """From tick k on, hold the pole still at q_p (latched; the hoop is released)."""
+        if self.safe_hold is None:
+            self.safe_hold = SafeHold(self.model, np.array(q_p, dtype=float), why,
+                                      k * self.control_period)
+
+    def step(self, k: int, q_p: np.ndarray, qp_dot: np.ndarray) -> TickResult:
+        """Tick k with the measured pole state q_p [m, rad], qp_dot [m/s, rad/s]."""
+        t = k * self.control_period
+        last = self.last_out
+        command = None if last is None else (last.u, q_p, qp_dot)
+        estimate = self.estimator.step(k, np.zeros(2) if last is None else last.v_p, command)
+        began = None
+        if (self.safe_hold is None and estimate is not None and estimate.stale
+                and estimate.age > self.hold_after):
+            began = f"hoop estimate stale for {estimate.age:.3f} s"
+            self.enter_safe_hold(began, k, q_p)
+        if estimate is None:
+            self.hold_ticks += 1
+            self.last_out = hold_output(self.model.m)
+            return TickResult(self.last_out, None, self._nan_q, self._nan_nu,
+                              safe_hold_began=began)
+        q_est = np.concatenate([estimate.q_c, q_p])
+        nu_est = np.concatenate([estimate.nu_h, qp_dot])
+        if self.safe_hold is not None:
+            out = dataclasses.replace(hold_output(self.model.m),
+                                      u=self.safe_hold.u(q_est, nu_est))
+        else:
+            try:
+                out = self.controller.step(t, q_est, nu_est)
+            except LAW_ERRORS as error:
+                return TickResult(None, estimate, q_est, nu_est, stop_message(error, t))
+        self.last_out = out
+        return TickResult(out, estimate, q_est, nu_est, safe_hold_began=began)
