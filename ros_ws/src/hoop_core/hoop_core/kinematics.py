@@ -41,7 +41,8 @@ def rolling_rates(psi: float, phi: float, l_h: float, r_p: float) -> tuple[float
 def pole_pose(q_p: np.ndarray, pole_dofs: str) -> tuple[np.ndarray, np.ndarray]:
     """World pose (R_wp, o_p) of the pole frame for pole coordinates q_p (SPEC §1 table).
 
-    R_wp maps pole-frame vectors to the world; o_p is the pole's centre of mass [m].
+    R_wp = Rx(alpha1) Ry(alpha2) (38) [Rz(alpha3)] maps pole-frame vectors to the world;
+    o_p is the pole's centre of mass [m].
     """
     names = pole_coordinate_names(pole_dofs)
     values = dict(zip(names, np.asarray(q_p, dtype=float), strict=True))

@@ -17,14 +17,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
 from hoop_core.kinematics import rolling_rates
-from hoop_core.params import Params, pole_coordinate_names
+from hoop_core.params import CONTACT_COORDS, HOOP_COORDS, Params, pole_coordinate_names
 
 # Pole joints for each coordinate name (SPEC §1 table): translations along the world
 # axes, then R = Rx(alpha1) Ry(alpha2) [Rz(alpha3)] as a serial chain.
@@ -82,6 +82,25 @@ def check_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
     return array
 
 
+class StateParts(NamedTuple):
+    """A state (q, nu) split by name (SPEC §1): views into q and nu, not copies.
+
+    q_c: contact coordinates [gamma, psi, z_o, theta, phi] [rad, m]; q_p: pole coordinates
+    (m entries) [m, rad]; nu_h: hoop rates [gamma_dot, psi_dot] [rad/s]; qp_dot: pole
+    rates (m entries) [m/s, rad/s].
+    """
+
+    q_c: np.ndarray
+    q_p: np.ndarray
+    nu_h: np.ndarray
+    qp_dot: np.ndarray
+
+    @property
+    def x(self) -> np.ndarray:
+        """The pole state x = [q_p; qp_dot] of (39) (a new array, 2 m entries)."""
+        return np.concatenate([self.q_p, self.qp_dot])
+
+
 @runtime_checkable
 class Carrier(Protocol):
     """What carries the pole: the joints from the world to the pole body (the model is
@@ -105,7 +124,7 @@ class Carrier(Protocol):
 @dataclass(frozen=True)
 class FreePole:
     """The pole of SPEC §1's table moving on its own joints: translations along the world
-    axes, then R = Rx(alpha1) Ry(alpha2) [Rz(alpha3)] as a serial chain; the pole body is
+    axes, then R = Rx(alpha1) Ry(alpha2) (38) [Rz(alpha3)] as a serial chain; the pole body is
     the solid cylinder of mass m_p. `name` is one of `params.POLE_DOFS`."""
 
     name: str
@@ -223,6 +242,19 @@ class HoopPoleModel:
         """Validate sizes and finiteness of (q, nu); returns them as float arrays."""
         return check_vector(q, self.nq, "q"), check_vector(nu, self.nv, "nu")
 
+    def split(self, q: np.ndarray, nu: np.ndarray) -> StateParts:
+        """(q_c, q_p, nu_h, qp_dot) of the state (q, nu), as views into them (no copy, no
+        finiteness check: `check_state` does that); ValueError if q, nu are not vectors
+        of 5 + m and 2 + m entries."""
+        q, nu = np.asarray(q), np.asarray(nu)
+        if q.shape != (self.nq,) or nu.shape != (self.nv,):
+            raise ValueError(
+                f"split needs q of shape ({self.nq},) and nu of shape ({self.nv},), "
+                f"got {q.shape} and {nu.shape}"
+            )
+        n_c, n_h = len(CONTACT_COORDS), len(HOOP_COORDS)
+        return StateParts(q_c=q[:n_c], q_p=q[n_c:], nu_h=nu[:n_h], qp_dot=nu[n_h:])
+
     # ---- constraint map (3)-(5) --------------------------------------------------
     def _constraint(self, q: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """S(q) (Pinocchio rows, nu columns) with qdot = S nu, and the drift S_dot nu.
@@ -284,7 +316,7 @@ class HoopPoleModel:
         return v_pin, nu_dot
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Reduced mass matrix [[M_h, T_h], [T_h^T, M_p]] ((2+m) x (2+m)) [SI]."""
+        """Reduced mass matrix [[M_h, T_h], [T_h^T, M_p]] of (1)-(2), (2+m) x (2+m) [SI]."""
         q, nu = self.check_state(q, np.zeros(self.nv))
         return self._reduced_at(q, nu)[0]
 
@@ -297,8 +329,9 @@ class HoopPoleModel:
         return M_red[:2, :2], h[:2], M_red[:2, 2:], M_red[2:, 2:], h[2:]
 
     def forward_dynamics(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """nu_dot = [gamma_dd, psi_dd, qp_dd] under the pole input u [N, N m]; ValueError if
-        the inputs are not finite or so large that the accelerations overflow."""
+        """nu_dot = [gamma_dd, psi_dd, qp_dd] of (1)-(2) under the pole input u [N, N m];
+        ValueError if the inputs are not finite or so large that the accelerations
+        overflow."""
         q, nu = self.check_state(q, nu)
         u = check_vector(u, self.m, "u")
         nu_dot = self._motion(q, nu, u)[1]
@@ -365,7 +398,8 @@ class HoopPoleModel:
 
         From Newton-Euler on the hoop (Pinocchio's RNEA: the wrench the contact chain
         transmits to the hoop body), moved to the contact point and expressed in the
-        contact frame (x_c, y_c, z_c) of SPEC §1.
+        contact frame (x_c, y_c, z_c) of SPEC §1. A positive normal force is the contact
+        condition, of which (46) is the paper's steady-state estimate.
         """
         self._transmitted(q, nu, nu_dot)
         # Wrench on the hoop about its centre, in the hoop joint frame; moved to the world
@@ -386,7 +420,7 @@ class HoopPoleModel:
     def hoop_wrench_on_pole(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray
                             ) -> np.ndarray:
         """The hoop's wrench on the pole [force [N]; moment [N m] about the pole's centre of
-        mass], world axes (6), for the motion (q, nu, nu_dot): what a wrist F/T sensor
+        mass], world axes, shape (6,), for the motion (q, nu, nu_dot): what a wrist F/T sensor
         reads of the hoop once the pole's own weight and inertia are subtracted.
 
         The contact chain is massless up to the hoop, so the wrench the pole transmits to

@@ -95,7 +95,8 @@ def _elementary_rotation(axis: int, angle: sp.Expr) -> sp.Matrix:
 
 
 def pole_pose(pole_dofs: str, q_p: tuple[sp.Symbol, ...]) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
-    """Pole pose and body angular-velocity Jacobian for a pole configuration (SPEC §1).
+    """Pole pose and body angular-velocity Jacobian for a pole configuration (SPEC §1;
+    R = Rx(alpha1) Ry(alpha2) (38) for xy_rxry).
 
     Returns (o_p, R, Jw): o_p (3x1) the pole centre of mass in the world [m]; R (3x3) the
     rotation world <- pole; Jw (3 x m) with w_body = Jw qp_dot the pole angular velocity
@@ -142,7 +143,7 @@ class _Compiled:
     constraint: Callable[..., tuple[np.ndarray, np.ndarray]]
     potential: Callable[..., float]  # (q, prm) -> V [J]
     hoop_centre: Callable[..., np.ndarray]  # (q, prm) -> hoop centre in the world (3x1) [m]
-    # (q, qdot, prm) -> [slip velocity at the contact, pole frame (3) [m/s];
+    # (q, qdot, prm) -> [slip velocity at the contact, pole frame, 3 entries [m/s];
     #                    relative spin about x_c [rad/s]] (4x1).
     slip: Callable[..., np.ndarray]
 
@@ -333,7 +334,7 @@ class SymbolicHoopPoleModel:
 
     def contact_slip(self, q: object, nu: object) -> np.ndarray:
         """Rolling check, shape (4,): the velocity relative to the pole of the hoop's
-        material point at the contact, pole frame [m/s] (3), and the hoop's relative spin
+        material point at the contact, pole frame [m/s] (3 entries), and the hoop's relative spin
         about the contact normal x_c [rad/s]; all zero under (3)-(5).
         """
         q, nu = self._state(q, nu)

@@ -59,7 +59,10 @@ class BacksteppingOutput:
 def backstepping_law(
     q_c: np.ndarray, nu_h: np.ndarray, gains: BacksteppingGains, l_h: float
 ) -> BacksteppingOutput:
-    """v_p for the hoop state (q_c, nu_h = [gamma_dot, psi_dot]); l_h the hoop radius [m]."""
+    """v_p (22) for the hoop state (q_c, nu_h = [gamma_dot, psi_dot]); l_h the hoop radius [m].
+
+    On the way: xi (16), eta (18), f_psi (19), and d/dt f_psi by the chain rule through
+    the rates (17) of xi and the constraints (3)-(5) (SPEC §3)."""
     _, psi, z_o, _, phi = q_c.tolist()  # Python floats: faster scalar arithmetic
     gamma_dot, psi_dot = nu_h.tolist()
     sphi, cphi, spsi, cpsi = math.sin(phi), math.cos(phi), math.sin(psi), math.cos(psi)

@@ -31,7 +31,7 @@ def _identity(m: int) -> np.ndarray:
 
 
 def projector(T_h: np.ndarray) -> Projector:
-    """Right pseudo-inverse and projectors of the 2 x m coupling matrix T_h.
+    """Right pseudo-inverse T_h^+ (6) and projectors P_h (7), Q_h (8) of the 2 x m T_h.
 
     Raises ValueError if T_h is not of rank 2 (the system is not strongly coupled there).
     """
@@ -77,7 +77,7 @@ def reduce_hoop_dynamics(
 
 
 def npfl_u_p(proj: Projector, reduced: ReducedHoopDynamics, v_p: np.ndarray) -> np.ndarray:
-    """u_p = -T_h^+ (c_r + M_r v_p) (14)."""
+    """u_p = -T_h^+ (c_r + M_r v_p) (14), which gives qh_dd = v_p (15)."""
     return -proj.T_pinv.dot(reduced.c_r + reduced.M_r.dot(v_p))
 
 

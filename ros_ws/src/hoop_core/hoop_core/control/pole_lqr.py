@@ -17,7 +17,7 @@ from hoop_core.control.periodic_lqr import PeriodicRiccatiSolution, solve_period
 from hoop_core.control.zero_dynamics import PeriodicLinearization, linearize_zero_dynamics
 from hoop_core.model import HoopPoleModel
 
-# Table I weights for the xy_rxry pole (paper §IV).
+# The weights of paper §IV for the xy_rxry pole (SPEC §4).
 PAPER_G_DIAG = (200.0, 200.0, 40000.0, 40000.0, 10.0, 10.0, 4.0, 4.0)
 PAPER_GAMMA_DIAG = (0.5, 0.5, 1.0, 1.0)
 GAIN_SCHEDULES = ("theta", "time")
@@ -30,8 +30,10 @@ class PoleLqrDesign:
     zero_dynamics: `printed` or `exact` (see control.zero_dynamics); G_diag (2m) and
     Gamma_diag (m): the weights of (45); gamma_scale multiplies Gamma (SPEC §7.2 uses
     1/100 with the exact model); schedule: `theta` or `time`; n_grid: samples per period;
-    method: `newton` (quasi-linearization) or `backward` Riccati solver; substeps: RK4
-    sub-steps per grid interval in the solver (4 brings the two solvers within 1e-5).
+    method: `newton` (quasi-linearization) or `backward` Riccati solver; substeps: Magnus
+    steps per grid interval in the solver (control.periodic_lqr.grid). The two solvers'
+    gain tables differ by 1.4e-3 of max |K| with 1 step, 5.4e-6 with 4 (fourth order; the
+    default design, n_grid = 200).
     """
 
     zero_dynamics: str = "exact"

@@ -43,8 +43,10 @@ class Proposition31:
 def proposition_3_1(
     gains: BacksteppingGains, l_h: float, Q_xi: np.ndarray | None = None
 ) -> Proposition31:
-    """Evaluate the proof's constants; raises ValueError where the proof does not apply
-    (k_eta <= gamma_dot_d lambda_Qm)."""
+    """Evaluate the proof's constants: A_xi (23), P_xi solving (24), the bounds lambda_Vm,
+    lambda_VM of V (26), c_eta1 and c_eta2 of (30), mu (31) and the B_delta radius of (32)
+    (B_mu lies in B_r when mu is below it). Raises ValueError where the proof does not
+    apply (k_eta <= gamma_dot_d lambda_Qm)."""
     k1, k2, k3 = gains.k_xi
     A_xi = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-k1, -k2, -k3]])  # (23)
     Q = np.eye(3) if Q_xi is None else np.asarray(Q_xi, dtype=float)

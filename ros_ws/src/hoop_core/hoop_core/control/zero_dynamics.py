@@ -53,7 +53,8 @@ def zero_dynamics_acceleration(
 
 @dataclass(frozen=True)
 class PeriodicLinearization:
-    """A(t) (N, 2m, 2m), B(t) (N, 2m, m) at t_k = k T_s / N, theta_k = 2 pi k / N.
+    """A(t) (40) (N, 2m, 2m), B(t) (41) (N, 2m, m) of (39) at t_k = k T_s / N,
+    theta_k = 2 pi k / N.
 
     drift (N, m): qp_dd at x = 0, u_q = 0. Non-zero means q_p = 0 is not a solution
     of the zero dynamics (SPEC §7.3).
@@ -80,7 +81,9 @@ def linearize_zero_dynamics(
     n_grid: int = 200,
     step: float = 1e-6,
 ) -> PeriodicLinearization:
-    """Linearize (35) along the nominal orbit by central differences of size `step`."""
+    """Linearize (35) along the nominal orbit (36)-(37) into x_dot = A x + B u_q (39):
+    A (40) from a21, a22 (42)-(43) by central differences of size `step`, B = [0; Q_h]
+    (41)."""
     if variant not in ZERO_DYNAMICS_VARIANTS:
         raise ValueError(f"unknown zero-dynamics variant {variant!r}; use {ZERO_DYNAMICS_VARIANTS}")
     if n_grid < 8:

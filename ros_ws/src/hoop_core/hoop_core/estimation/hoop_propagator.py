@@ -47,7 +47,7 @@ class HoopStatePropagator:
         self.age = 0.0
 
     def predict(self, dt: float, qh_dd: np.ndarray) -> None:
-        """Propagate by dt [s] under the constant hoop acceleration qh_dd (RK4).
+        """Propagate by dt [s] under the constant hoop acceleration qh_dd = v_p (15) (RK4).
 
         In plain floats: the stages need only psi, phi and the rates of their state."""
         if self.q_c is None or self.nu_h is None:

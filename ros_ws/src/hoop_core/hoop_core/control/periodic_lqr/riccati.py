@@ -1,45 +1,11 @@
-"""Periodic LQR for linear periodic systems x_dot = A(t) x + B(t) u (paper eqs. 39-45).
+"""The periodic Riccati equation (45) and its two solvers.
 
-Data model
-----------
-A(t) and B(t) are given sampled on the uniform grid t_k = k T / N, k = 0..N-1, of one
-period T (``A_grid`` of shape (N, n, n), ``B_grid`` of shape (N, n, m); sample N would
-equal sample 0 and is not passed). Between samples they are interpolated by a periodic
-cubic spline (``scipy.interpolate.CubicSpline`` with ``bc_type="periodic"`` through the
-N + 1 knots t_0..t_N, sample 0 repeated at t_N = T). The spline is C2 and periodic; its
-interpolation error is O(h^4) with h = T / N. Every result below is exact for the
-interpolated system up to the integration error.
-
-Integrator
-----------
-Every linear matrix ODE Z_dot = M(t) Z (state transition, Van Loan blocks for Lyapunov
-and Gramian integrals, Hamiltonian system of the Riccati equation) is integrated with the
-fourth-order Magnus method: each grid interval is cut into ``substeps`` steps of length
-h, M is evaluated (from the splines) at the two Gauss-Legendre nodes of each step, and
-
-    Z(t + h) = expm(h / 2 (M1 + M2) + sqrt(3) / 12 h^2 [M2, M1]) Z(t).
-
-All exponentials are computed at once (a batch-vectorised scaling-and-squaring Pade
-exponential; ``scipy.linalg.expm`` loops over a batch in Python and is 20x slower here),
-and the spline values at the nodes come from an FFT of the samples, so the Python loops
-only multiply small matrices. The method is exact for constant M, stable for stiff
-(strongly damped) closed loops, and keeps the Hamiltonian flow symplectic.
-
-Accuracy: both the spline and the integrator are fourth order, so the error against the
-continuous A(t) scales as (w h)^4, w the highest significant harmonic of A(t). Measured
-(relative, N = 200): an 8-state Mathieu chain and a stiff 8-state pole-like system with
-the paper's weights, R(t) within 3e-9 of a substeps=8 solution; a rotating-frame system
-with harmonics up to 4 per period, monodromy within 4e-8 of its closed form (3e-9 with
-N = 400), of which the integration error alone is 1.3e-8 (substeps only reduce this
-part). Double N and compare when in doubt. The reported Riccati residual uses the
-spline derivative of R, whose own O(h^4) error (about 1e-7 above) sets its floor.
-
-Riccati equation (paper eq. 45), with S(t) = B Gamma^-1 B^T:
+Riccati equation (45), with S(t) = B Gamma^-1 B^T:
 
     R_dot + A^T R + R A + G - R S R = 0,   R(t + T) = R(t),
 
 and R stabilizing: the closed loop A - B K, K = Gamma^-1 B^T R, has all Floquet
-multipliers inside the unit circle. The control law is u = -K(t) x (paper eq. 44).
+multipliers inside the unit circle. The control law is u = -K(t) x (44).
 
 Two solvers (``solve_periodic_riccati``):
 
@@ -76,71 +42,21 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.linalg import lapack, solve_discrete_lyapunov
 
-__all__ = [
-    "PeriodicRiccatiSolution",
-    "closed_loop_multipliers",
-    "controllability_gramian",
-    "controllability_rank",
-    "floquet_multipliers",
-    "monodromy",
-    "periodic_spline",
-    "solve_periodic_riccati",
-]
-
-_GAUSS_NODES = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
-_MAGNUS_C = np.sqrt(3.0) / 12.0
-_MIN_SAMPLES = 4
-# Pade [13/13] coefficients and the 1-norm bound for unit-roundoff accuracy (Higham 2005).
-_PADE13 = (
-    64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
-    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
-    40840800.0, 960960.0, 16380.0, 182.0, 1.0,
+from hoop_core.control.periodic_lqr.floquet import (
+    _closed_loop_multipliers_nodes,
+    _monodromy_nodes,
+    _sorted_eigvals,
 )
-_THETA13 = 5.371920351148152
+from hoop_core.control.periodic_lqr.grid import (
+    _as_finite,
+    _check_AB,
+    _check_period,
+    _check_substeps,
+    _Grid,
+    periodic_spline,
+)
+
 _METHODS = ("newton", "backward")
-
-
-# --------------------------------------------------------------------------- validation
-
-
-def _as_finite(x: np.ndarray, name: str, ndim: int) -> np.ndarray:
-    """Return ``x`` as a float array of dimension ``ndim``, all entries finite."""
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim != ndim:
-        raise ValueError(f"{name} must have {ndim} dimensions, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains non-finite values")
-    return arr
-
-
-def _check_period(period: float) -> float:
-    """Return the period as a float; it must be finite and positive."""
-    p = float(period)
-    if not np.isfinite(p) or p <= 0.0:
-        raise ValueError(f"period must be finite and positive, got {period!r}")
-    return p
-
-
-def _check_A(A_grid: np.ndarray) -> np.ndarray:
-    """Validate A samples of shape (N, n, n)."""
-    A = _as_finite(A_grid, "A_grid", 3)
-    N, n, n2 = A.shape
-    if n != n2 or n == 0:
-        raise ValueError(f"A_grid must have shape (N, n, n), got {A.shape}")
-    if N < _MIN_SAMPLES:
-        raise ValueError(f"need at least {_MIN_SAMPLES} samples per period, got {N}")
-    return A
-
-
-def _check_AB(A_grid: np.ndarray, B_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validate A (N, n, n) and B (N, n, m) samples on the same grid."""
-    A = _check_A(A_grid)
-    B = _as_finite(B_grid, "B_grid", 3)
-    if B.shape[:2] != A.shape[:2] or B.shape[2] == 0:
-        raise ValueError(
-            f"B_grid must have shape (N, n, m) = ({A.shape[0]}, {A.shape[1]}, m), got {B.shape}"
-        )
-    return A, B
 
 
 def _check_weight(W: np.ndarray, size: int, name: str) -> np.ndarray:
@@ -157,249 +73,10 @@ def _check_weight(W: np.ndarray, size: int, name: str) -> np.ndarray:
     return 0.5 * (arr + arr.T)
 
 
-def _check_substeps(substeps: int) -> int:
-    """Validate the number of Magnus steps per grid interval."""
-    if int(substeps) != substeps or substeps < 1:
-        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-    return int(substeps)
-
-
-# ------------------------------------------------------------------ grid and integrator
-
-
-def periodic_spline(samples: np.ndarray, period: float) -> CubicSpline:
-    """Periodic cubic spline through samples at t_k = k period / N (axis 0 is k).
-
-    The spline passes through the N + 1 knots t_0..t_N with sample 0 repeated at
-    t_N = period, and extrapolates periodically (any real t is accepted).
-    """
-    y = np.asarray(samples, dtype=float)
-    knots = np.linspace(0.0, period, y.shape[0] + 1)
-    return CubicSpline(knots, np.concatenate([y, y[:1]]), axis=0, bc_type="periodic")
-
-
-def _expm(M: np.ndarray) -> np.ndarray:
-    """Batched matrix exponential of M (..., d, d), vectorised over the batch.
-
-    Scaling and squaring with the [13/13] Pade approximant (Higham 2005), with one common
-    scaling for the whole batch (sized by the largest 1-norm; members much smaller than
-    the largest are over-scaled, which costs a few ulps, not stability).
-    """
-    b = _PADE13
-    norm = float(np.max(np.abs(M).sum(axis=-2)))
-    squarings = max(0, int(np.ceil(np.log2(norm / _THETA13)))) if norm > 0.0 else 0
-    X = M / 2.0**squarings
-    eye = np.eye(M.shape[-1])
-    X2 = X @ X
-    X4 = X2 @ X2
-    X6 = X4 @ X2
-    U = X @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2) + b[7] * X6 + b[5] * X4 + b[3] * X2
-             + b[1] * eye)
-    V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 + b[0] * eye
-    E = np.linalg.solve(V - U, V + U)
-    for _ in range(squarings):
-        E = E @ E
-    return E
-
-
-class _Grid:
-    """Uniform sample grid of one period, its Magnus steps and spline evaluation.
-
-    The periodic cubic spline is evaluated without scipy (same spline as
-    ``periodic_spline``): on interval k with local coordinate u in [0, 1],
-    S = (1-u) y_k + u y_{k+1} + ((1-u)^3 - (1-u)) m_k + (u^3 - u) m_{k+1}, where
-    m = h^2 S'' / 6 solves the circulant system m_{k-1} + 4 m_k + m_{k+1} = y_{k+1} - 2 y_k
-    + y_{k-1}, diagonalised by the FFT.
-    """
-
-    def __init__(self, period: float, n_samples: int, substeps: int) -> None:
-        self.period = period
-        self.n_samples = n_samples
-        self.substeps = substeps
-        self.times = np.arange(n_samples) * (period / n_samples)
-        self.h = period / (n_samples * substeps)
-        cos = np.cos(2.0 * np.pi * np.arange(n_samples // 2 + 1) / n_samples)
-        self._m_multiplier = (2.0 * cos - 2.0) / (4.0 + 2.0 * cos)
-        # Local coordinates of the Gauss nodes of all sub-steps of one interval, (2 s,).
-        u = ((np.arange(substeps)[:, None] + _GAUSS_NODES[None, :]) / substeps).ravel()
-        v = 1.0 - u
-        self._node_coeffs = tuple(c[None, :, None] for c in (v, u, v**3 - v, u**3 - u))
-
-    def _curvatures(self, flat: np.ndarray) -> np.ndarray:
-        """Scaled second derivatives m = h^2 S'' / 6 at the knots, for samples (N, p)."""
-        spectrum = np.fft.rfft(flat, axis=0) * self._m_multiplier[:, None]
-        return np.fft.irfft(spectrum, n=self.n_samples, axis=0)
-
-    def at_nodes(self, samples: np.ndarray) -> np.ndarray:
-        """Periodic spline of ``samples`` (N, ...) at the Gauss nodes, shape (N s, 2, ...)."""
-        y = samples.reshape(self.n_samples, -1)
-        m = self._curvatures(y)
-        c0, c1, c2, c3 = self._node_coeffs
-        out = (c0 * y[:, None] + c1 * np.roll(y, -1, axis=0)[:, None]
-               + c2 * m[:, None] + c3 * np.roll(m, -1, axis=0)[:, None])
-        return out.reshape((self.n_samples * self.substeps, 2, *samples.shape[1:]))
-
-    def derivative_at_knots(self, samples: np.ndarray) -> np.ndarray:
-        """Time derivative of the periodic spline of ``samples`` (N, ...) at the knots t_k."""
-        y = samples.reshape(self.n_samples, -1)
-        m = self._curvatures(y)
-        dy = np.roll(y, -1, axis=0) - y - 2.0 * m - np.roll(m, -1, axis=0)
-        return (dy * (self.n_samples / self.period)).reshape(samples.shape)
-
-    def transitions(self, m_nodes: np.ndarray, backward: bool = False) -> np.ndarray:
-        """Magnus transition matrices of Z_dot = M Z over every grid interval.
-
-        ``m_nodes`` holds M at the Gauss nodes, shape (N s, 2, d, d). Returns
-        Phi(t_{k+1}, t_k) (or Phi(t_k, t_{k+1}) if ``backward``), shape (N, d, d).
-        """
-        m1, m2 = m_nodes[:, 0], m_nodes[:, 1]
-        omega = (0.5 * self.h) * (m1 + m2) + (_MAGNUS_C * self.h**2) * (m2 @ m1 - m1 @ m2)
-        d = omega.shape[-1]
-        steps = _expm(-omega if backward else omega).reshape(self.n_samples, self.substeps, d, d)
-        out = steps[:, 0]
-        for j in range(1, self.substeps):
-            out = out @ steps[:, j] if backward else steps[:, j] @ out
-        return out
-
-
-def _product(phis: np.ndarray) -> np.ndarray:
-    """Phi_{N-1} ... Phi_1 Phi_0 for forward interval transitions of shape (N, d, d)."""
-    total = phis[0]
-    for phi in phis[1:]:
-        total = phi @ total
-    return total
-
-
-def _sorted_eigvals(M: np.ndarray) -> np.ndarray:
-    """Eigenvalues of M sorted by modulus, descending."""
-    ev = np.linalg.eigvals(M)
-    return ev[np.argsort(-np.abs(ev), kind="stable")]
-
-
-def _monodromy_nodes(a_nodes: np.ndarray, grid: _Grid) -> np.ndarray:
-    """Monodromy Phi(T, 0) from the system matrix at the Gauss nodes."""
-    return _product(grid.transitions(a_nodes))
-
-
-# ---------------------------------------------------------------------- Floquet analysis
-
-
-def monodromy(A_grid: np.ndarray, period: float, *, substeps: int = 1) -> np.ndarray:
-    """State transition matrix Phi(T, 0) of x_dot = A(t) x over one period.
-
-    Args:
-        A_grid: A(t_k) at t_k = k period / N, shape (N, n, n).
-        period: the period T > 0.
-        substeps: Magnus steps per grid interval (the integration error scales as
-            substeps^-4; the spline interpolation error does not change).
-
-    Returns:
-        Phi(T, 0), shape (n, n).
-    """
-    A = _check_A(A_grid)
-    grid = _Grid(_check_period(period), A.shape[0], _check_substeps(substeps))
-    return _monodromy_nodes(grid.at_nodes(A), grid)
-
-
-def floquet_multipliers(A_grid: np.ndarray, period: float, *, substeps: int = 1) -> np.ndarray:
-    """Floquet multipliers (eigenvalues of the monodromy), sorted by modulus, descending."""
-    return _sorted_eigvals(monodromy(A_grid, period, substeps=substeps))
-
-
-def closed_loop_multipliers(
-    A_grid: np.ndarray,
-    B_grid: np.ndarray,
-    K_grid: np.ndarray,
-    period: float,
-    *,
-    substeps: int = 1,
-) -> np.ndarray:
-    """Floquet multipliers of x_dot = (A - B K) x, sorted by modulus, descending.
-
-    A, B and K (shape (N, m, n), u = -K x) are each interpolated by their periodic
-    spline and A(t) - B(t) K(t) is formed from the three splines.
-    """
-    A, B = _check_AB(A_grid, B_grid)
-    K = _as_finite(K_grid, "K_grid", 3)
-    if K.shape != (A.shape[0], B.shape[2], A.shape[1]):
-        raise ValueError(
-            f"K_grid must have shape (N, m, n) = {(A.shape[0], B.shape[2], A.shape[1])}, "
-            f"got {K.shape}"
-        )
-    grid = _Grid(_check_period(period), A.shape[0], _check_substeps(substeps))
-    return _closed_loop_multipliers_nodes(grid.at_nodes(A), grid.at_nodes(B), K, grid)
-
-
-def _closed_loop_multipliers_nodes(
-    a_nodes: np.ndarray, b_nodes: np.ndarray, K: np.ndarray, grid: _Grid
-) -> np.ndarray:
-    """Closed-loop multipliers with A, B given at the nodes and K sampled on the grid."""
-    f_nodes = a_nodes - b_nodes @ grid.at_nodes(K)
-    return _sorted_eigvals(_monodromy_nodes(f_nodes, grid))
-
-
-# ----------------------------------------------------------------------- controllability
-
-
-def controllability_gramian(
-    A_grid: np.ndarray, B_grid: np.ndarray, period: float, *, substeps: int = 1
-) -> np.ndarray:
-    """Controllability Gramian over one period, W = int_0^T Phi(T,s) B B^T Phi(T,s)^T ds.
-
-    Each interval contributes Phi_k W Phi_k^T + V_k, with Phi_k and V_k from the Van
-    Loan block exponential of [[A, B B^T], [0, -A^T]] (V_k = E12 E11^T).
-
-    Returns:
-        W, symmetric positive semi-definite, shape (n, n).
-    """
-    A, B = _check_AB(A_grid, B_grid)
-    n = A.shape[1]
-    grid = _Grid(_check_period(period), A.shape[0], _check_substeps(substeps))
-    a_nodes = grid.at_nodes(A)
-    b_nodes = grid.at_nodes(B)
-    m_nodes = np.zeros((*a_nodes.shape[:2], 2 * n, 2 * n))
-    m_nodes[..., :n, :n] = a_nodes
-    m_nodes[..., :n, n:] = b_nodes @ np.swapaxes(b_nodes, -1, -2)
-    m_nodes[..., n:, n:] = -np.swapaxes(a_nodes, -1, -2)
-    E = grid.transitions(m_nodes)
-    phis = E[:, :n, :n]
-    vs = E[:, :n, n:] @ np.swapaxes(phis, -1, -2)
-    W = np.zeros((n, n))
-    for phi, v in zip(phis, vs, strict=True):
-        W = phi @ W @ phi.T + v
-    return 0.5 * (W + W.T)
-
-
-def controllability_rank(
-    A_grid: np.ndarray,
-    B_grid: np.ndarray,
-    period: float,
-    rtol: float = 1e-9,
-    *,
-    substeps: int = 1,
-) -> tuple[int, np.ndarray]:
-    """Rank of the one-period controllability Gramian and its singular values.
-
-    The rank counts singular values above ``rtol`` times the largest one (0 if W = 0).
-    A periodic system is controllable iff the Gramian over one period is nonsingular.
-
-    Returns:
-        (rank, singular values in descending order).
-    """
-    if not np.isfinite(rtol) or rtol <= 0.0:
-        raise ValueError(f"rtol must be finite and positive, got {rtol!r}")
-    sv = np.linalg.svd(controllability_gramian(A_grid, B_grid, period, substeps=substeps),
-                       compute_uv=False)
-    rank = int(np.count_nonzero(sv > rtol * sv[0])) if sv[0] > 0.0 else 0
-    return rank, sv
-
-
-# ------------------------------------------------------------------------------ Riccati
-
-
 @dataclass(frozen=True)
 class PeriodicRiccatiSolution:
-    """Periodic stabilizing solution of R_dot + A^T R + R A + G - R B Gamma^-1 B^T R = 0.
+    """Periodic stabilizing solution of R_dot + A^T R + R A + G - R B Gamma^-1 B^T R = 0 (45),
+    with the gain of u = -K x (44).
 
     Attributes:
         times: grid times t_k = k period / N, shape (N,).
@@ -649,7 +326,7 @@ def solve_periodic_riccati(
     warm_start_tol: float = 1e-3,
     substeps: int = 1,
 ) -> PeriodicRiccatiSolution:
-    """Periodic stabilizing solution of the periodic Riccati equation (paper eq. 45).
+    """Periodic stabilizing solution of the periodic Riccati equation (45).
 
     Args:
         A_grid: A(t_k), shape (N, n, n), t_k = k period / N.
