@@ -1,4 +1,4 @@
-"""Periodic LQR for linear periodic systems x_dot = A(t) x + B(t) u ((39)-(45)).
+"""Periodic LQR for linear periodic systems x_dot = A(t) x + B(t) u, (39)-(45).
 
 A(t), B(t) are given by their samples on a uniform grid of one period and interpolated
 by a periodic cubic spline; the periodic stabilizing solution R(t) of the Riccati

@@ -5,12 +5,13 @@ period T (``A_grid`` of shape (N, n, n), ``B_grid`` of shape (N, n, m); sample N
 equal sample 0 and is not passed). Between samples they are interpolated by a periodic
 cubic spline (``scipy.interpolate.CubicSpline`` with ``bc_type="periodic"`` through the
 N + 1 knots t_0..t_N, sample 0 repeated at t_N = T). The spline is C2 and periodic; its
-interpolation error is O(h^4) with h = T / N.
+interpolation error is O((T / N)^4).
 
 Every linear matrix ODE Z_dot = M(t) Z (state transition, Van Loan blocks for Lyapunov
 and Gramian integrals, Hamiltonian system of the Riccati equation) is integrated with the
 fourth-order Magnus method: each grid interval is cut into ``substeps`` steps of length
-h, M is evaluated (from the splines) at the two Gauss-Legendre nodes of each step, and
+h = T / (N substeps), M is evaluated (from the splines) at the two Gauss-Legendre nodes
+of each step, and
 
     Z(t + h) = expm(h / 2 (M1 + M2) + sqrt(3) / 12 h^2 [M2, M1]) Z(t).
 
