@@ -464,9 +464,9 @@ class ControlNode(GraphNode):
             self._step_times_ns = []
         estimate = self.estimator.estimate
         if estimate is not None:
-            q_c, nu_h = estimate.q_c, estimate.nu_h
-            values.update(estimate_age=estimate.age, gamma_dot=nu_h[0], psi=q_c[1],
-                          z_o=q_c[2], phi=q_c[4])
+            coords = dict(zip(CONTACT_COORDS, estimate.q_c, strict=True))
+            values.update(estimate_age=estimate.age, gamma_dot=estimate.nu_h[0],
+                          **{name: coords[name] for name in ("psi", "z_o", "phi")})
         values.update(self.estimator.values(), hold_ticks=self.tick.hold_ticks)
         last = self.tick.last_out
         if last is not None:

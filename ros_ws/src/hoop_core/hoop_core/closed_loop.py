@@ -23,10 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoop_core.control.controller import HoopController
-from hoop_core.control.tick import ControlTick
+from hoop_core.control.tick import ControlTick, TickResult
 from hoop_core.estimation.loop_estimators import LoopEstimator, TruthSampleEstimator
 from hoop_core.integrate import COMPLETED, ButcherTableau, Trajectory, integration_method
-from hoop_core.model import HoopPoleModel
+from hoop_core.model import HoopPoleModel, StateParts
 from hoop_core.plant import PLANT_DT, PLANT_METHOD, ModelPlant, Plant, model_acceleration
 
 
@@ -76,6 +76,12 @@ RECORDED = ("v_p", "u_p", "u_q", "xi", "eta", "hoop_estimate_error", "contact_no
             "contact_friction_ratio")
 
 
+def _estimate_error(model: HoopPoleModel, result: TickResult, true: StateParts) -> np.ndarray:
+    """(q_c, nu_h) of the tick's estimate minus the true ones (NaN without an estimate)."""
+    est = model.split(result.q_est, result.nu_est)
+    return np.concatenate([est.q_c - true.q_c, est.nu_h - true.nu_h])
+
+
 def run_closed_loop(
     plant: HoopPoleModel | Plant,
     controller: HoopController,
@@ -116,11 +122,12 @@ def run_closed_loop(
     for k in range(n_ticks + 1):
         t = k * T
         estimator.deliver(k, q, nu)
-        result = tick.step(k, q[5:], nu[2:])
+        true = model.split(q, nu)
+        result = tick.step(k, true.q_p, true.qp_dot)
         if result.out is None:
             reason = result.stop_reason
             break
-        out, q_est, nu_est = result.out, result.q_est, result.nu_est
+        out = result.out
         if record_contact:
             wrench = model.contact_wrench(q, nu, model_acceleration(plant, q, nu, out.u))
             normal, friction = wrench.normal, wrench.friction_ratio
@@ -129,8 +136,7 @@ def run_closed_loop(
         for name, value in (("t", t), ("q", q), ("nu", nu), ("u", out.u), ("v_p", out.v_p),
                             ("u_p", out.u_p), ("u_q", out.u_q), ("xi", out.xi),
                             ("eta", out.eta),
-                            ("hoop_estimate_error",
-                             np.concatenate([q_est[:5] - q[:5], nu_est[:2] - nu[:2]])),
+                            ("hoop_estimate_error", _estimate_error(model, result, true)),
                             ("contact_normal", normal), ("contact_friction_ratio", friction),
                             *step.diagnostics.items()):
             rows[name].append(value)

@@ -344,11 +344,13 @@ class SimNode(GraphNode):
         """Publish the state of tick k: the controller's inputs first, /clock last."""
         t_ns = self.k * self.settings.period_ns
         q, nu = self.q, self.nu
+        state = self.model.split(q, nu)
         rates = self.model.qdot(q, nu)
         if self._pub_wrench is not None:
             self._pub_wrench.publish(wrench_stamped(t_ns, self.plant.wrist_wrench))
-        self._pub_pole.publish(joint_state(t_ns, self._pole_names, q[5:], nu[2:]))
-        self._pub_contact.publish(joint_state(t_ns, CONTACT_COORDS, q[:5], rates[:5]))
+        self._pub_pole.publish(joint_state(t_ns, self._pole_names, state.q_p, state.qp_dot))
+        self._pub_contact.publish(joint_state(t_ns, CONTACT_COORDS, state.q_c,
+                                              rates[:len(CONTACT_COORDS)]))
         self._pub_pose.publish(pose_stamped(t_ns, *self.model.hoop_pose_world(q)))
         self._pub_pole_pose.publish(pose_stamped(t_ns, *self.model.pole_pose_world(q)))
         if self.k % self.settings.marker_ticks == 0:
