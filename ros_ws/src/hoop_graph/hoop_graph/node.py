@@ -51,6 +51,9 @@ _FAILED_ACK_TIMEOUT_S = 2.0  # after a failure: a dead peer never acknowledges
 # not wait for them long; the recorder, alive, acknowledges within this.
 _INTERRUPTED_ACK_TIMEOUT_S = 3.0
 
+# What DDS reports for an endpoint whose node it has not yet been told of.
+_UNKNOWN_NAMESPACE = "_NODE_NAMESPACE_UNKNOWN_"
+
 # Diagnostic levels (bytes, as the message field).
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
@@ -180,13 +183,16 @@ class GraphNode(Node):
                 timer.cancel()
                 self.get_logger().info("all expected subscribers are up: starting")
                 on_ready()
-            elif self.steady_ns() > deadline:
+            elif self.exit_code is None and self.steady_ns() > deadline:
                 timer.cancel()
-                self.fail(
-                    f"start-up: after {self.params['startup_timeout']:g} s still missing "
-                    f"subscribers: {', '.join(missing)} (are the other nodes running, on the "
-                    f"same ROS_DOMAIN_ID?)"
-                )
+                if missing:
+                    self.fail(
+                        f"start-up: after {self.params['startup_timeout']:g} s still missing "
+                        f"subscribers: {', '.join(missing)} (are the other nodes running, on "
+                        f"the same ROS_DOMAIN_ID?)")
+                else:
+                    self.fail(f"start-up: after {self.params['startup_timeout']:g} s DDS has "
+                              f"still not named every publisher on our input topics")
 
         timer = self.create_timer(_GATE_POLL_S, poll, clock=self.steady_clock)
 
@@ -195,22 +201,27 @@ class GraphNode(Node):
         """(level, message, key values) of this node's status."""
         raise NotImplementedError
 
-    def foreign_publishers(self) -> list[str]:
+    def foreign_publishers(self) -> tuple[list[str], int]:
         """The publishers on this node's subscribed topics that are not of its graph: a
         node in another namespace than this node's (hoop-launch runs each graph in a
-        namespace of its own) and not named in allowed_publishers; as text."""
+        namespace of its own) and not named in allowed_publishers, as text; and how many
+        publishers DDS has not yet named (their node's announcement comes after the
+        endpoint's: judged at a later check)."""
         mine = self.get_namespace()
         allowed = set(self.params["allowed_publishers"].split())
-        found = []
+        found, unnamed = [], 0
         for topic in sorted({s.topic_name for s in self.subscriptions}):
             for info in self.get_publishers_info_by_topic(topic):
                 ns = info.node_namespace
+                if ns == _UNKNOWN_NAMESPACE:
+                    unnamed += 1
+                    continue
                 full = f"{ns.rstrip('/')}/{info.node_name}"
                 if ns == mine or info.node_name in allowed or full in allowed:
                     continue
                 gid = "".join(f"{b:02x}" for b in info.endpoint_gid[:16])
                 found.append(f"{full} on {topic} (gid {gid})")
-        return found
+        return found, unnamed
 
     def graph_node_name(self, name: str) -> str:
         """The fully qualified name of the graph's node `name` (in our namespace): what
@@ -219,17 +230,17 @@ class GraphNode(Node):
 
     def check_foreign_publishers(self) -> bool:
         """Fail (naming them) if a foreign publisher is on one of our topics; True if
-        none is."""
+        every publisher on them is known to be of this graph."""
         if self.exit_code is not None:
             return False
-        found = self.foreign_publishers()
+        found, unnamed = self.foreign_publishers()
         if found:
             domain = self.context.get_domain_id()
             self.fail(f"foreign publisher(s) not of this graph (namespace "
                       f"{self.get_namespace()}): {'; '.join(found)}. Another graph on DDS "
                       f"domain {domain}? Give each its own (hoop-launch does by default; "
                       f"--domain-id), or name a deliberate peer in allowed_publishers")
-        return not found
+        return not found and not unnamed
 
     def publish_diagnostics(self) -> None:
         """Publish one DiagnosticArray (stamped with the node clock, i.e. sim time); first
