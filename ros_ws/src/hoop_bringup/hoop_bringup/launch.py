@@ -190,7 +190,9 @@ def _flatten(params: dict, prefix: str = "") -> dict[str, Any]:
 
 
 def read_params_file(path: Path) -> dict[str, dict[str, Any]]:
-    """A ROS params file as {node name or '/**': {parameter: value}}; raises LaunchError."""
+    """A ROS params file as {node name or '/**': {parameter: value}} (a block of a node in
+    any namespace, `/**/<node>` or `/<ns>/<node>`, under the node's name); raises
+    LaunchError."""
     try:
         data = yaml.safe_load(path.read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
@@ -202,7 +204,7 @@ def read_params_file(path: Path) -> dict[str, dict[str, Any]]:
         params = block.get("ros__parameters") if isinstance(block, dict) else None
         if not isinstance(params, dict):
             raise LaunchError(f"{path}: block {node!r} has no `ros__parameters:` mapping")
-        key = ALL_NODES if node == ALL_NODES else str(node).lstrip("/")
+        key = ALL_NODES if node == ALL_NODES else str(node).rsplit("/", 1)[-1]  # the name
         blocks[key] = _flatten(params)
     return blocks
 
@@ -301,7 +303,9 @@ def check_parameters(params: dict[str, dict[str, Any]]) -> dict[str, Any]:
 
 def write_params(path: Path, params: dict[str, dict[str, Any]]) -> None:
     """The merged parameters as a ROS params file (one block per node)."""
-    blocks = {name: {"ros__parameters": values} for name, values in params.items()}
+    # A node's block as `/**/<node>`: it matches the node in the run's namespace.
+    blocks = {name if name == ALL_NODES else f"{ALL_NODES}/{name}": {"ros__parameters": values}
+              for name, values in params.items()}
     path.write_text(f"# Written by {PROG}: the parameters of every node of this run.\n"
                     + yaml.safe_dump(blocks, sort_keys=True))
 

@@ -7,7 +7,9 @@ typos) and the code that implements it, the model's equations included. An entry
 "(N)" or "(N)-(M)", what the equation is, then after "->" the functions and classes
 (dotted paths) whose docstrings cite it; "no code" says why an equation has none.
 `HoopController.step` (hoop_core.control.controller.HoopController.step) composes
-(10), (14), (22) and (44) into one control step. test_equation_index.py checks that
+(10), (14), (22) and (44) into one control step; `hoop_core.control.tick.ControlTick` runs
+it once per control tick around the hoop estimator (or holds), for the offline loop and
+the ROS node alike. test_equation_index.py checks that
 every dotted name here resolves and that each one's docstring cites its equations.
 
 Model (paper §II)
