@@ -37,33 +37,41 @@ from hoop_core.arm.inertia_shaping import (
     ShapingOutput,
 )
 from hoop_core.arm.plant import coupled_state, joint_limit_violation
+from hoop_core.arm.qp_shaping import QPShapingController
 from hoop_core.arm.talos import PoleMount, PoleState, TalosArm, grasp_offset
 from hoop_core.model import HoopPoleModel
 
 SINGULAR_RATIO = 0.25  # manipulability / nominal below which a posture counts as singular
+SHAPINGS = ("unconstrained", "qp")  # ArmSetup.shaping: the torque layer (make_shaping)
+DEFAULT_SHAPING = "unconstrained"
 
 
 @dataclass(frozen=True)
 class ArmSetup:
     """The arm scenario, the grasp (`talos.GRASP_NAMES`) and the real pole's mass [kg]:
-    what the plant and the controller must agree on. ValueError on an unknown grasp or a
-    bad mass."""
+    what the plant and the controller must agree on; shaping (`SHAPINGS`): the torque
+    layer of the controller, "unconstrained" (`InertiaShapingController`, saturated) or
+    "qp" (`QPShapingController`, inside the joint limits). ValueError on an unknown
+    grasp or shaping or a bad mass."""
 
     scenario: ArmScenario
     grasp: str = DEFAULT_GRASP
     pole_mass: float = 0.5
+    shaping: str = DEFAULT_SHAPING
 
     def __post_init__(self) -> None:
         if not isinstance(self.scenario, ArmScenario):
             raise TypeError(f"scenario must be an ArmScenario, got {type(self.scenario).__name__}")
+        if self.shaping not in SHAPINGS:
+            raise ValueError(f"unknown shaping {self.shaping!r}; expected one of {SHAPINGS}")
         _ = self.mount  # builds the mount: validates the grasp and the mass
 
     @classmethod
-    def named(cls, scenario: str, grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5
-              ) -> ArmSetup:
+    def named(cls, scenario: str, grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
+              shaping: str = DEFAULT_SHAPING) -> ArmSetup:
         """The setup of a scenario of `ARM_SCENARIOS` by name (ValueError if unknown)."""
         try:
-            return cls(ARM_SCENARIOS[scenario], grasp, pole_mass)
+            return cls(ARM_SCENARIOS[scenario], grasp, pole_mass, shaping)
         except KeyError:
             raise ValueError(f"unknown arm scenario {scenario!r}; expected one of "
                              f"{sorted(ARM_SCENARIOS)}") from None
@@ -85,12 +93,17 @@ class ArmSetup:
         model = HoopPoleModel(self.scenario.params, "xy_rxry")
         return coupled_state(arm, model, *steady_orbit_state(self.scenario))
 
-    def make_shaping(self, arm: TalosArm) -> InertiaShapingController:
+    def make_shaping(self, arm: TalosArm) -> InertiaShapingController | QPShapingController:
         """The inertia shaping onto Table I's apparent pole with the scenario's hoop,
-        looking half a control period ahead (docs/arm.md §2)."""
+        looking half a control period ahead (docs/arm.md §2), unconstrained or the QP
+        under the joint limits over the scenario's control period (docs/arm.md §8)."""
         scenario = self.scenario
-        return InertiaShapingController(arm, ApparentBody.from_params(scenario.params),
-                                        lookahead=0.5 * scenario.control_period)
+        body = ApparentBody.from_params(scenario.params)
+        lookahead = 0.5 * scenario.control_period
+        if self.shaping == "qp":
+            return QPShapingController(arm, body, lookahead=lookahead,
+                                       control_period=scenario.control_period)
+        return InertiaShapingController(arm, body, lookahead=lookahead)
 
 
 class ArmModeController:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hoop_core.arm.arm_mode import ArmSetup
+from hoop_core.arm.arm_mode import DEFAULT_SHAPING, ArmSetup
 from hoop_core.arm.feasibility import (
     DEFAULT_ARM_SCENARIO,
     DEFAULT_GRASP,
@@ -42,11 +42,12 @@ from hoop_core.vision.sensor import CameraConfig
 
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
-                   pole_mass: float = 0.5) -> tuple[ArmPlant, HoopController]:
+                   pole_mass: float = 0.5, shaping: str = DEFAULT_SHAPING
+                   ) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
-    contact at the scenario's z_od; shaping with lookahead half a control period:
-    `ArmSetup`) and the scenario's controller on its xy_rxry model."""
-    setup = ArmSetup(scenario, grasp, pole_mass)
+    contact at the scenario's z_od; the named shaping with lookahead half a control
+    period: `ArmSetup`) and the scenario's controller on its xy_rxry model."""
+    setup = ArmSetup(scenario, grasp, pole_mass, shaping)
     timing = scenario.timing
     plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()), timing.plant_dt,
                      timing.method)
@@ -139,7 +140,8 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
                         progress: Callable[[float], None] | None = None,
                         estimator: str = "truth_samples", camera: CameraConfig | None = None,
-                        seed: int = 0, handover: bool = True) -> ArmLoopRun:
+                        seed: int = 0, handover: bool = True,
+                        shaping: str = DEFAULT_SHAPING) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -147,10 +149,11 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     handover: the camera estimator starts from the start's hoop state
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
     before t = 0; without it the arm is held at u = 0 until two frames are in, which
-    throws it off its orbit, docs/arm.md)."""
+    throws it off its orbit, docs/arm.md); shaping: the arm's torque layer
+    (`arm_mode.SHAPINGS`)."""
     if isinstance(scenario, str):
-        scenario = ArmSetup.named(scenario, grasp, pole_mass).scenario
-    plant, controller = build_arm_loop(scenario, grasp, pole_mass)
+        scenario = ArmSetup.named(scenario, grasp, pole_mass, shaping).scenario
+    plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping)
     q0, nu0 = start if start is not None else steady_orbit_state(scenario)
     timing = scenario.timing
     prior = handover_prior(q0[:5], nu0[:2]) if handover else None

@@ -39,6 +39,7 @@ from hoop_core.arm.talos import (
     MODEL_INDEX,
     PoleState,
     TalosArm,
+    accel_to_coordinates,
     coordinates_to_accel,
     euler_xyz,
     twist_to_rates,
@@ -103,6 +104,14 @@ class ApparentBody:
         return np.array([(ux + fx) / self.mass, (uy + fy) / self.mass,
                          q1 / (it * c2 * c2 + ia * s2 * s2), q2 / it])
 
+    def force(self, q_p: np.ndarray, qp_dot: np.ndarray, qp_dd: np.ndarray,
+              wrench: np.ndarray) -> np.ndarray:
+        """u (4) [N, N m] under which the apparent body, loaded by the external wrench,
+        has the acceleration qp_dd: M_a qp_dd + c_a - J_a^T w, the inverse of
+        `acceleration`."""
+        return (self.mass_matrix(q_p) @ qp_dd + self.bias(q_p, qp_dot)
+                - self.generalized_force(q_p, wrench))
+
 
 @dataclass(frozen=True)
 class ShapingGains:
@@ -130,9 +139,13 @@ class ShapingGains:
 @dataclass(frozen=True)
 class ShapingOutput:
     """One step: tau (7) the applied, saturated torques [N m]; tau_command (7) before
-    saturation; saturated (7) bool per joint; qp_dd_des (4) the apparent body's
-    acceleration; s_dd_des (6) the commanded pole coordinate accelerations; pole the
-    pole state the torques were computed for (the measured one, advanced by lookahead)."""
+    saturation (the unconstrained shaping's demand); saturated (7) bool per joint at an
+    effort limit; qp_dd_des (4) the apparent body's acceleration; s_dd_des (6) the
+    commanded pole coordinate accelerations; pole the pole state the torques were
+    computed for (the measured one, advanced by lookahead); qp_dd_applied (4) the pole's
+    acceleration the applied torques give (the arm's model) and u_applied (4) [N, N m] the
+    apparent generalized force it corresponds to (`ApparentBody.force`: u itself when no
+    limit binds; what the hoop law must be told was applied, against wind-up)."""
 
     tau: np.ndarray
     tau_command: np.ndarray
@@ -140,18 +153,47 @@ class ShapingOutput:
     qp_dd_des: np.ndarray
     s_dd_des: np.ndarray
     pole: PoleState
+    qp_dd_applied: np.ndarray
+    u_applied: np.ndarray
+
+
+@dataclass(frozen=True)
+class ShapingTerms:
+    """The unconstrained shaping at one state (`InertiaShapingController.terms`).
+
+    q [rad], v [rad/s] (7): the state the terms are for (after lookahead); wrench (6):
+    the hoop wrench [N, N m]; M, M_inv (7 x 7), nle (7): Pinocchio's mass matrix, its
+    inverse and nonlinear effects; J (6 x 7), jdot_qdot (6): the pole frame's Jacobian and
+    classical acceleration at zero qdd (LOCAL_WORLD_ALIGNED); pole: s, s_dot; qp_dd (4):
+    the apparent body's acceleration; s_dd (6): the commanded coordinate accelerations;
+    qdd (7) [rad/s^2], tau (7) [N m]: the unconstrained joint accelerations and torques.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    wrench: np.ndarray
+    M: np.ndarray
+    M_inv: np.ndarray
+    nle: np.ndarray
+    J: np.ndarray
+    jdot_qdot: np.ndarray
+    pole: PoleState
+    qp_dd: np.ndarray
+    s_dd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
 
 
 class InertiaShapingController:
     """Joint torques making the pole of `arm` respond as `body` (module docstring).
 
     lookahead [s]: compute the torques for the state predicted that far ahead from the
-    last applied joint acceleration (half the control period: the torques, held over the
-    period, then give the right mean acceleration; 0: the measured state as is).
-    Saturation is counted, never silent: `steps`, `saturated_steps` (steps with any joint
-    saturated), `saturated_joint_steps` (7, per joint), `peak_effort_ratio` (max
-    |tau_command| / limit seen), `saturation_report()`; the first saturated step also logs
-    a warning.
+    last applied joint acceleration `qdd_applied` (half the control period: the torques,
+    held over the period, then give the right mean acceleration; 0: the measured state as
+    is). Saturation is counted, never silent: `steps`, `saturated_steps` (steps with any
+    joint saturated), `saturated_joint_steps` (7, per joint), `peak_effort_ratio` (max
+    |tau_command| / limit seen), `saturation_report()`, `bound_steps()`; the first
+    saturated step also logs a warning.
     """
 
     def __init__(self, arm: TalosArm, body: ApparentBody,
@@ -176,7 +218,7 @@ class InertiaShapingController:
 
     def reset(self) -> None:
         """Forget the last applied acceleration (lookahead) and zero the counters."""
-        self._qdd_applied = np.zeros(self.arm.nq)
+        self.qdd_applied = np.zeros(self.arm.nq)
         self.steps = 0
         self.saturated_steps = 0
         self.saturated_joint_steps = np.zeros(self.arm.nq, dtype=int)
@@ -191,6 +233,10 @@ class InertiaShapingController:
                 + (f" ({per_joint})" if per_joint else "")
                 + f"; peak |tau|/limit {self.peak_effort_ratio:.3f}")
 
+    def bound_steps(self) -> dict[str, int]:
+        """Steps in which a limit bound, per kind: only the effort limits here."""
+        return {"effort": self.saturated_steps}
+
     def posture_acceleration(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """qdd_0 (7) [rad/s^2]: towards the nominal posture and away from the limits."""
         g = self.gains
@@ -199,12 +245,13 @@ class InertiaShapingController:
         return ((inside - q) * g.limit_gain
                 - (q - self.arm.q_nominal) * g.posture_stiffness - v * g.posture_damping)
 
-    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
-             hoop_wrench: np.ndarray | None = None) -> ShapingOutput:
-        """Torques for the arm state (q [rad], v [rad/s]), the commanded u (4) and the
-        measured hoop wrench on the pole [force; moment about the pole's centre of mass]
-        (6, world axes; None for no hoop). Raises ValueError on bad input and
-        numpy.linalg.LinAlgError at a singular task Jacobian."""
+    def terms(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+              hoop_wrench: np.ndarray | None = None) -> ShapingTerms:
+        """The unconstrained shaping (steps 1-4 of the module docstring and its torques)
+        for the arm state (q [rad], v [rad/s]), advanced by lookahead, the commanded u (4)
+        and the measured hoop wrench on the pole (6, world axes; None for no hoop).
+        Counts nothing. Raises ValueError on bad input and numpy.linalg.LinAlgError at a
+        singular task Jacobian."""
         arm = self.arm
         w = self._zeros6 if hoop_wrench is None else hoop_wrench
         if not _valid(q, v, u, w):  # fast path; check_vector names the bad input
@@ -213,8 +260,8 @@ class InertiaShapingController:
             w = check_vector(w, 6, "hoop_wrench")
         if self.lookahead:  # the state the held torques will meet mid-period
             h = self.lookahead
-            q = q + h * v + (0.5 * h * h) * self._qdd_applied
-            v = v + h * self._qdd_applied
+            q = q + h * v + (0.5 * h * h) * self.qdd_applied
+            v = v + h * self.qdd_applied
         model, data, frame = arm.model, self._data, arm.pole_frame
         pin.computeAllTerms(model, data, q, v)  # M, nle, joint Jacobians, zero-qdd accels
         J = pin.getFrameJacobian(model, data, frame, _LWA)
@@ -238,15 +285,44 @@ class InertiaShapingController:
         if info != 0:
             raise np.linalg.LinAlgError(f"pole task Jacobian singular at q = {q}")
         qdd = Minv_Jt @ weights + qdd_0
-        tau_command = data.M @ qdd + data.nle - J.T @ w
+        return ShapingTerms(q=q, v=v, wrench=w, M=data.M, M_inv=Minv, nle=data.nle, J=J,
+                            jdot_qdot=jdot_qdot, pole=PoleState(s=s, s_dot=s_dot),
+                            qp_dd=qp_dd, s_dd=s_dd, qdd=qdd,
+                            tau=data.M @ qdd + data.nle - J.T @ w)
+
+    def applied(self, terms: ShapingTerms, qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(qp_dd_applied (4), u_applied (4)): the pole's acceleration for the joint
+        acceleration qdd at the state of `terms`, and the apparent generalized force it
+        corresponds to (`ApparentBody.force`, the same hoop wrench)."""
+        pole = terms.pole
+        s_dd = accel_to_coordinates(pole.s, pole.s_dot, terms.J @ qdd + terms.jdot_qdot)
+        qp_dd = s_dd[MODEL_INDEX]
+        return qp_dd, self.body.force(pole.q_p, pole.qp_dot, qp_dd, terms.wrench)
+
+    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+             hoop_wrench: np.ndarray | None = None) -> ShapingOutput:
+        """Torques for the arm state (q [rad], v [rad/s]), the commanded u (4) and the
+        measured hoop wrench on the pole [force; moment about the pole's centre of mass]
+        (6, world axes; None for no hoop), saturated at the effort limits. Raises
+        ValueError on bad input and numpy.linalg.LinAlgError at a singular task
+        Jacobian."""
+        terms = self.terms(q, v, u, hoop_wrench)
+        tau_command = terms.tau
         ratio = np.abs(tau_command) * self._inverse_limit
         saturated = ratio > 1.0
-        tau = np.minimum(np.maximum(tau_command, self._negative_limit), arm.effort_limit)
         peak = float(ratio.max())
-        self._qdd_applied = qdd if peak <= 1.0 else Minv @ (tau - data.nle + J.T @ w)
+        if peak <= 1.0:
+            tau, qp_dd_applied, u_applied = tau_command, terms.qp_dd, u
+            self.qdd_applied = terms.qdd
+        else:
+            tau = np.minimum(np.maximum(tau_command, self._negative_limit),
+                             self.arm.effort_limit)
+            self.qdd_applied = terms.M_inv @ (tau - terms.nle + terms.J.T @ terms.wrench)
+            qp_dd_applied, u_applied = self.applied(terms, self.qdd_applied)
         self._count(peak, saturated)
         return ShapingOutput(tau=tau, tau_command=tau_command, saturated=saturated,
-                             qp_dd_des=qp_dd, s_dd_des=s_dd, pole=PoleState(s=s, s_dot=s_dot))
+                             qp_dd_des=terms.qp_dd, s_dd_des=terms.s_dd, pole=terms.pole,
+                             qp_dd_applied=qp_dd_applied, u_applied=u_applied)
 
     def _count(self, ratio: float, saturated: np.ndarray) -> None:
         """Update the counters with this step's peak |tau|/limit and saturated joints."""

@@ -1,0 +1,403 @@
+"""Inertia shaping under the arm's limits: one small QP per control tick (issue #14).
+
+`InertiaShapingController` computes the joint accelerations qdd* that make the pole move
+as the apparent body of Table I under the hoop law's u and the measured hoop wrench
+(its steps 1-4), then saturates the torques. `QPShapingController` keeps those terms and
+replaces the saturation by the projection of qdd* onto what the arm can do in this tick,
+in the formulation of TSID (Del Prete et al.: tasks as weighted least squares of
+accelerations, the dynamics eliminating the torques, bounds as linear constraints):
+
+    min_qdd  1/2 |Js (qdd - qdd*)|^2_W + 1/2 eps |qdd - qdd*|^2_M
+    s.t.     -tau_max <= M qdd + h - J^T w <= tau_max        (effort, n_in = 7 rows)
+             qdd_lo <= qdd <= qdd_hi                          (velocity, position: box)
+
+- Js = blockdiag(I_3, E(alpha)^-1) J (6 x 7): joint accelerations to the pole
+  coordinate accelerations s_dd (E the Euler-rate matrix, `talos.euler_xyz_rate_matrix`);
+  Js (qdd - qdd*) is the error of s_dd against the shaping's demand s_dd*.
+- W = diag(m, m, r m, M_a[2,2], M_a[3,3], r I_t): the apparent body's inertia on the
+  four model coordinates (x, y, alpha1, alpha2), so that the task term is
+  (u_applied - u)^T M_a^-1 (u_applied - u) / 2, the apparent force error in the
+  inverse-inertia metric (Gauss's least constraint); r = `residual_priority` times the
+  apparent mass / tilt inertia on the directions the model does not control (z, spin).
+- eps |.|^2_M: the null space of the task (one dimension), held at the shaping's
+  posture solution in the kinetic-energy metric, weighted far lower (`null_space_weight`).
+- The effort rows eliminate tau = M qdd + h - J^T w (h = nle), as TSID's
+  formulation does with the dynamics' equality.
+- The box: the joint velocity limits over the control period T, (+-v_lim - v) / T, and
+  the position limits as viability bounds (Del Prete, "Joint position and velocity bounds
+  in discrete-time acceleration/torque control of robot manipulators", IEEE RA-L 3(1),
+  2018): the acceleration held over T must leave a state from which the joint can still
+  stop before its limit decelerating at D, `viability_upper`.
+
+When qdd* satisfies every bound it is the QP's unique minimizer (zero cost, H positive
+definite) and no QP is solved; otherwise proxsuite's dense ProxQP (one object reused
+across ticks, warm-started from the previous solution) gives the nearest feasible motion,
+the task's least squares under the hard bounds. If the bounds admit no motion at all, the
+box's empty joints are resolved in favour of the position bound (counted `conflict`) and
+ProxQP's closest-primal-feasible mode answers what remains (counted `infeasible`).
+
+What was applied is reported, against wind-up: `ShapingOutput.qp_dd_applied`, the pole
+acceleration of the QP's qdd, and `u_applied`, the apparent generalized force it
+corresponds to (`ApparentBody.force`, the inverse of the apparent body's dynamics; u
+itself when no bound binds). Every tick with a bound active is counted per kind
+(`bound_steps`: effort, velocity, position, conflict, infeasible, task), per joint
+(`bound_joint_steps`), never silently.
+
+Units: joints [rad, rad/s, rad/s^2], torques [N m], the wrench [N, N m] on the pole
+about its centre of mass in world axes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from proxsuite import proxqp
+
+from hoop_core.arm.inertia_shaping import (
+    ApparentBody,
+    InertiaShapingController,
+    ShapingGains,
+    ShapingOutput,
+    ShapingTerms,
+)
+from hoop_core.arm.talos import TalosArm, euler_xyz_rate_matrix
+
+_LOG = logging.getLogger(__name__)
+BOUND_KINDS = ("effort", "velocity", "position", "conflict", "infeasible", "task")
+JOINT_KINDS = BOUND_KINDS[:4]  # the kinds counted per joint too
+_SOLVED = (proxqp.PROXQP_SOLVED, proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)
+
+
+@dataclass(frozen=True)
+class QPSettings:
+    """The QP's weights, the bounds' margins and the solver's settings.
+
+    residual_priority [-]: weight of the residual directions z and alpha3 (the model's
+    constraints) relative to the apparent mass and tilt inertia; null_space_weight [-]:
+    eps of the null-space term (against 1 for the task); velocity_margin [-]: the
+    fraction of each velocity limit kept free (v_lim = (1 - margin) v_max: the torques
+    are held over the period, the arm's response is not exactly the model's);
+    position_margin [rad]: the same off each position limit; deceleration_fraction [-]:
+    the viability deceleration D_i = fraction * tau_max_i / M_ii(q_nominal);
+    eps_abs: ProxQP's absolute accuracy; max_iter: its iteration cap; active_tolerance:
+    a bound counts as active if its dual is above this (ProxQP's scaled units);
+    task_tolerance [-]: a tick counts as `task` (not met) if the task error, relative to
+    the demand in the W metric, exceeds it.
+    """
+
+    residual_priority: float = 100.0
+    null_space_weight: float = 1e-3
+    velocity_margin: float = 0.03
+    position_margin: float = 0.005
+    deceleration_fraction: float = 0.5
+    eps_abs: float = 1e-9
+    max_iter: int = 200
+    active_tolerance: float = 1e-9
+    task_tolerance: float = 1e-6
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"QP setting {name} must be non-negative and finite, got "
+                                 f"{value}")
+        for name in ("residual_priority", "null_space_weight", "deceleration_fraction",
+                     "eps_abs", "max_iter"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"QP setting {name} must be positive, got "
+                                 f"{getattr(self, name)}")
+        if self.velocity_margin >= 1.0:
+            raise ValueError(f"velocity_margin must lie in [0, 1), got {self.velocity_margin}")
+
+
+def viability_upper(q: np.ndarray, v: np.ndarray, q_max: np.ndarray,
+                    deceleration: np.ndarray, period: float) -> np.ndarray:
+    """The largest acceleration [rad/s^2] per joint that, held over `period` T [s] from
+    (q [rad], v [rad/s]), keeps q <= q_max at the period's end and leaves a state from
+    which decelerating at D (`deceleration` [rad/s^2]) stops the joint before q_max
+    (Del Prete 2018): with q1 = q + T v + T^2 a / 2, v1 = v + T a,
+    v1^2 <= 2 D (q_max - q1), i.e. T^2 a^2 + T (2 v + D T) a + v^2 - 2 D (q_max - q - T v)
+    <= 0, whose upper root bounds a. A state already beyond viability (no real root) gets
+    the acceleration that minimizes the left side, -v / T - D / 2 (the hardest braking
+    the rule allows). The lower bound is -viability_upper(-q, -v, -q_min, D, T)."""
+    T = period
+    one_step = 2.0 * (q_max - q - T * v) / (T * T)
+    b = T * (2.0 * v + deceleration * T)
+    c = v * v - 2.0 * deceleration * (q_max - q - T * v)
+    disc = b * b - 4.0 * T * T * c
+    root = np.where(disc >= 0.0, (np.sqrt(np.maximum(disc, 0.0)) - b) / (2.0 * T * T),
+                    -v / T - 0.5 * deceleration)
+    return np.minimum(one_step, root)
+
+
+@dataclass(frozen=True)
+class JointBox:
+    """The box on qdd (7 each) [rad/s^2]: lower, upper, and which bound set each side
+    (True: the position's viability bound, False: the velocity's), conflict (7): the
+    joints whose bounds crossed (resolved in favour of the position bound)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    lower_is_position: np.ndarray
+    upper_is_position: np.ndarray
+    conflict: np.ndarray
+
+
+class QPShapingController:
+    """The inertia shaping under the joint limits (module docstring), with the interface
+    of `InertiaShapingController` (`step`, `reset`, the counters, `saturation_report`).
+
+    arm, body, gains, lookahead: those of the unconstrained shaping (`self.shaping`, whose
+    terms the QP starts from); control_period [s]: T of the velocity and viability
+    bounds; settings: `QPSettings`; deceleration (7) [rad/s^2]: the viability's D
+    (default from settings.deceleration_fraction).
+
+    Counters: `steps`; `saturated_steps` and `saturated_joint_steps` (7): ticks with an
+    effort bound active (the torques the QP chose at a limit); `peak_effort_ratio`: max
+    |tau_command| / limit of the unconstrained demand; `bound_steps()`: ticks per kind
+    (BOUND_KINDS), `bound_joint_steps[kind]` (7) per joint; `qp_solves`, `qp_iterations`,
+    `qp_cold_starts` (the first solve, and a failed warm start solved again from cold);
+    `peak_task_error` (relative); `last_solve_time` [s] (of ProxQP's solve, 0 when the
+    demand was feasible and no QP was solved). The first tick of each kind logs a warning.
+    """
+
+    def __init__(self, arm: TalosArm, body: ApparentBody, gains: ShapingGains | None = None,
+                 lookahead: float = 0.0, control_period: float = 0.005,
+                 settings: QPSettings | None = None,
+                 deceleration: np.ndarray | None = None) -> None:
+        if not (math.isfinite(control_period) and control_period > 0.0):
+            raise ValueError(f"control_period must be positive [s], got {control_period}")
+        self.shaping = InertiaShapingController(arm, body, gains, lookahead)
+        self.settings = settings = settings or QPSettings()
+        self.control_period = float(control_period)
+        n = arm.nq
+        if deceleration is None:
+            diagonal = np.diag(pin.crba(arm.model, arm.model.createData(), arm.q_nominal))
+            deceleration = settings.deceleration_fraction * arm.effort_limit / diagonal
+        self.deceleration = np.asarray(deceleration, dtype=float).copy()
+        if self.deceleration.shape != (n,) or not (
+                np.isfinite(self.deceleration).all() and (self.deceleration > 0.0).all()):
+            raise ValueError(f"deceleration must be {n} positive accelerations [rad/s^2], "
+                             f"got {deceleration}")
+        self.velocity_bound = (1.0 - settings.velocity_margin) * arm.velocity_limit
+        self.upper_bound = arm.upper - settings.position_margin
+        self.lower_bound = arm.lower + settings.position_margin
+        self._residual = np.array([settings.residual_priority * body.mass,
+                                   settings.residual_priority * body.transverse_inertia])
+        self.reset()
+
+    # The unconstrained shaping's attributes, as ArmModeController and the tests use them.
+    @property
+    def arm(self) -> TalosArm:
+        return self.shaping.arm
+
+    @property
+    def body(self) -> ApparentBody:
+        return self.shaping.body
+
+    @property
+    def gains(self) -> ShapingGains:
+        return self.shaping.gains
+
+    @property
+    def lookahead(self) -> float:
+        return self.shaping.lookahead
+
+    def reset(self) -> None:
+        """Forget the last applied acceleration and the warm start; zero the counters."""
+        self.shaping.reset()
+        n = self.arm.nq
+        self.steps = 0
+        self.saturated_steps = 0
+        self.saturated_joint_steps = np.zeros(n, dtype=int)
+        self.peak_effort_ratio = 0.0
+        self.bound_step_counts = dict.fromkeys(BOUND_KINDS, 0)
+        self.bound_joint_steps = {kind: np.zeros(n, dtype=int) for kind in JOINT_KINDS}
+        self.qp_solves = 0
+        self.qp_iterations = 0
+        self.qp_cold_starts = 0
+        self.peak_task_error = 0.0
+        self.last_solve_time = 0.0
+        self._initialized = False
+        self._qp = self._new_qp()
+
+    def bound_steps(self) -> dict[str, int]:
+        """Ticks in which a bound of each kind was active (BOUND_KINDS)."""
+        return dict(self.bound_step_counts)
+
+    def saturation_report(self) -> str:
+        """One line: ticks per bound kind (with the joints), the QP solves, the peaks."""
+        parts = []
+        for kind in BOUND_KINDS:
+            joints = ", ".join(f"{name}: {count}" for name, count in zip(
+                self.arm.joint_names, self.bound_joint_steps[kind], strict=True)
+                if count) if kind in JOINT_KINDS else ""
+            parts.append(f"{kind} {self.bound_step_counts[kind]}"
+                         + (f" ({joints})" if joints else ""))
+        return (f"QP shaping: bounds active in {'; '.join(parts)} of {self.steps} steps; "
+                f"{self.qp_solves} QP solves; peak |tau demand|/limit "
+                f"{self.peak_effort_ratio:.3f}; peak task error {self.peak_task_error:.2e}")
+
+    def box(self, q: np.ndarray, v: np.ndarray) -> JointBox:
+        """The box on qdd at the measured state (q [rad], v [rad/s]): velocity limits over
+        the control period and viability bounds of the position limits (module
+        docstring); where they cross, the position bound wins."""
+        T = self.control_period
+        upper_v = (self.velocity_bound - v) / T
+        lower_v = (-self.velocity_bound - v) / T
+        upper_p = viability_upper(q, v, self.upper_bound, self.deceleration, T)
+        lower_p = -viability_upper(-q, -v, -self.lower_bound, self.deceleration, T)
+        upper_is_position = upper_p < upper_v
+        lower_is_position = lower_p > lower_v
+        upper = np.where(upper_is_position, upper_p, upper_v)
+        lower = np.where(lower_is_position, lower_p, lower_v)
+        conflict = lower > upper
+        if conflict.any():  # a position bound beyond the other side's: it wins
+            upper = np.where(conflict & lower_is_position, lower, upper)
+            lower = np.where(conflict & upper_is_position, upper, lower)
+        return JointBox(lower, upper, lower_is_position, upper_is_position, conflict)
+
+    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+             hoop_wrench: np.ndarray | None = None) -> ShapingOutput:
+        """Torques for the measured arm state (q [rad], v [rad/s]), the commanded u (4)
+        and the measured hoop wrench on the pole (6, world axes; None for no hoop), inside
+        every bound (module docstring). ValueError on bad input, LinAlgError at a
+        singular task Jacobian, RuntimeError if ProxQP fails (named with its status)."""
+        terms = self.shaping.terms(q, v, u, hoop_wrench)  # validates the input
+        arm = self.arm
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        box = self.box(q, v)
+        offset = terms.nle - terms.J.T @ terms.wrench  # tau = M qdd + offset
+        limit = arm.effort_limit
+        qdd_star = terms.qdd
+        n = arm.nq
+        self.last_solve_time = 0.0
+        if ((np.abs(terms.tau) <= limit).all() and (qdd_star >= box.lower).all()
+                and (qdd_star <= box.upper).all() and not box.conflict.any()):
+            qdd = qdd_star
+            active_effort = active_lower = active_upper = np.zeros(n, dtype=bool)
+            task_error, infeasible = 0.0, False
+        else:
+            qdd, active_effort, active_lower, active_upper, infeasible = self._solve(
+                terms, box, offset)
+            task_error = self._task_error(terms, qdd)
+        tau = np.minimum(np.maximum(terms.M @ qdd + offset, -limit), limit)
+        self.shaping.qdd_applied = qdd
+        if qdd is qdd_star:
+            qp_dd_applied, u_applied = terms.qp_dd, u
+        else:
+            qp_dd_applied, u_applied = self.shaping.applied(terms, qdd)
+        self._count(terms, box, active_effort, active_lower, active_upper, infeasible,
+                    task_error)
+        return ShapingOutput(tau=tau, tau_command=terms.tau, saturated=active_effort,
+                             qp_dd_des=terms.qp_dd, s_dd_des=terms.s_dd, pole=terms.pole,
+                             qp_dd_applied=qp_dd_applied, u_applied=u_applied)
+
+    def task_matrices(self, terms: ShapingTerms) -> tuple[np.ndarray, np.ndarray]:
+        """(Js (6 x 7), W (6)): joint accelerations to pole coordinate accelerations at the
+        state of `terms`, and the task's weights (module docstring)."""
+        pole = terms.pole
+        Js = terms.J.copy()
+        Js[3:] = np.linalg.solve(euler_xyz_rate_matrix(pole.s[3:]), terms.J[3:])
+        apparent = np.diag(self.body.mass_matrix(pole.q_p))
+        weights = np.array([apparent[0], apparent[1], self._residual[0], apparent[2],
+                            apparent[3], self._residual[1]])
+        return Js, weights
+
+    def hessian(self, terms: ShapingTerms) -> np.ndarray:
+        """H (7 x 7) of the cost: Js^T W Js + eps M."""
+        Js, weights = self.task_matrices(terms)
+        return Js.T @ (weights[:, None] * Js) + self.settings.null_space_weight * terms.M
+
+    def _new_qp(self) -> proxqp.dense.QP:
+        """A ProxQP dense problem of this size (n = 7, no equality, 7 effort rows, the
+        box), warm-starting each solve from the previous result."""
+        n, settings = self.arm.nq, self.settings
+        qp = proxqp.dense.QP(n, 0, n, True)
+        qp.settings.eps_abs = settings.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = int(settings.max_iter)
+        qp.settings.verbose = False
+        qp.settings.primal_infeasibility_solving = True
+        qp.settings.initial_guess = proxqp.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+    def _solve(self, terms: ShapingTerms, box: JointBox, offset: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """ProxQP on this tick's problem: (qdd, effort active (7), box lower / upper
+        active (7 each), infeasible)."""
+        H = self.hessian(terms)
+        g = -H @ terms.qdd
+        limit = self.arm.effort_limit
+        lower_tau, upper_tau = -limit - offset, limit - offset
+        qp = self._qp
+        started = time.perf_counter()
+        status = proxqp.PROXQP_NOT_RUN
+        if self._initialized:  # warm start from the last tick's solution
+            qp.update(H=H, g=g, C=terms.M, l=lower_tau, u=upper_tau, l_box=box.lower,
+                      u_box=box.upper, update_preconditioner=True)
+            qp.solve()
+            status = qp.results.info.status
+        if status not in _SOLVED:  # the first tick, or the warm start failed: cold start
+            self.qp_cold_starts += 1
+            if self._initialized:  # a fresh object: none of the failed solve's state
+                self._qp = qp = self._new_qp()
+            qp.init(H, g, None, None, terms.M, lower_tau, upper_tau, box.lower, box.upper)
+            qp.solve()
+            status = qp.results.info.status
+        self.last_solve_time = time.perf_counter() - started
+        self._initialized = status in _SOLVED
+        if not self._initialized:
+            raise RuntimeError(f"ProxQP failed ({status.name}) at q = {terms.q}")
+        results = qp.results
+        self.qp_solves += 1
+        self.qp_iterations += int(results.info.iter)
+        n = self.arm.nq
+        z = results.z
+        tol = self.settings.active_tolerance
+        return (results.x.copy(), np.abs(z[:n]) > tol, z[n:] < -tol, z[n:] > tol,
+                status == proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)
+
+    def _task_error(self, terms: ShapingTerms, qdd: np.ndarray) -> float:
+        """|Js (qdd - qdd*)|_W / |s_dd*|_W: the task's error relative to its demand."""
+        Js, weights = self.task_matrices(terms)
+        error = Js @ (qdd - terms.qdd)
+        demand = terms.s_dd
+        return float(math.sqrt(error @ (weights * error))
+                     / max(math.sqrt(demand @ (weights * demand)), 1e-12))
+
+    def _count(self, terms: ShapingTerms, box: JointBox, effort: np.ndarray,
+               lower: np.ndarray, upper: np.ndarray, infeasible: bool,
+               task_error: float) -> None:
+        """Update the counters with this tick's active bounds."""
+        self.steps += 1
+        ratio = float(np.max(np.abs(terms.tau) / self.arm.effort_limit))
+        self.peak_effort_ratio = max(self.peak_effort_ratio, ratio)
+        self.peak_task_error = max(self.peak_task_error, task_error)
+        position = (lower & box.lower_is_position) | (upper & box.upper_is_position)
+        velocity = (lower | upper) & ~position
+        per_joint = {"effort": effort, "velocity": velocity, "position": position,
+                     "conflict": box.conflict}
+        active = {kind: bool(joints.any()) for kind, joints in per_joint.items()}
+        active["infeasible"] = infeasible
+        active["task"] = task_error > self.settings.task_tolerance
+        for kind in BOUND_KINDS:
+            if not active[kind]:
+                continue
+            if self.bound_step_counts[kind] == 0:
+                joints = per_joint.get(kind)
+                names = ("" if joints is None else ", ".join(
+                    m for m, j in zip(self.arm.joint_names, joints, strict=True) if j))
+                _LOG.warning("arm QP shaping: first tick with %s active (%s; task error "
+                             "%.2e): the pole no longer follows the apparent body", kind,
+                             names or "-", task_error)
+            self.bound_step_counts[kind] += 1
+            if kind in per_joint:
+                self.bound_joint_steps[kind] += per_joint[kind]
+        self.saturated_steps = self.bound_step_counts["effort"]
+        self.saturated_joint_steps = self.bound_joint_steps["effort"]
