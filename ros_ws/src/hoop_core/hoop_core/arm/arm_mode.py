@@ -8,7 +8,8 @@ arm mode share, and hoop_control's arm part.
   forward kinematics of the measured joints (`pole_state`), then the joint torques for
   the controller's u and the measured hoop wrench (`torques`, the inertia shaping,
   saturated at the effort limits). Events are counted and reported, never silent:
-  torque saturation (the shaping's counters), measured joints beyond a position or
+  torque saturation and, with the QP shaping, every bound kind (the shaping's counters,
+  `bound_steps`), measured joints beyond a position or
   velocity limit or inside the shaping's limit zone (`ShapingGains.limit_margin` from a
   position limit), singular postures (manipulability below `singular_ratio` of the
   nominal posture's); `events()` gives each kind's first occurrence for the node's log,
@@ -199,6 +200,8 @@ class ArmModeController:
             values["arm_least_limit_margin_joint"] = arm.joint_names[j]
         for name, count in zip(arm.joint_names, shaping.saturated_joint_steps, strict=True):
             values[f"arm_saturated_steps {name}"] = int(count)
+        for kind, count in shaping.bound_steps().items():
+            values[f"arm_bound_steps {kind}"] = int(count)
         if self.last_event:
             values["arm_last_event"] = self.last_event
         return values

@@ -33,8 +33,10 @@ When qdd* satisfies every bound it is the QP's unique minimizer (zero cost, H po
 definite) and no QP is solved; otherwise proxsuite's dense ProxQP (one object reused
 across ticks, warm-started from the previous solution) gives the nearest feasible motion,
 the task's least squares under the hard bounds. If the bounds admit no motion at all, the
-box's empty joints are resolved in favour of the position bound (counted `conflict`) and
-ProxQP's closest-primal-feasible mode answers what remains (counted `infeasible`).
+box's empty joints are resolved in favour of the position bound (counted `conflict`); if
+the torques cannot meet the box (ProxQP: primal infeasible), a second QP keeps the effort
+limits hard and pulls qdd into the box with a stiff quadratic penalty (counted
+`infeasible`).
 
 What was applied is reported, against wind-up: `ShapingOutput.qp_dd_applied`, the pole
 acceleration of the QP's qdd, and `u_applied`, the apparent generalized force it
@@ -70,7 +72,6 @@ from hoop_core.arm.talos import TalosArm, euler_xyz_rate_matrix
 _LOG = logging.getLogger(__name__)
 BOUND_KINDS = ("effort", "velocity", "position", "conflict", "infeasible", "task")
 JOINT_KINDS = BOUND_KINDS[:4]  # the kinds counted per joint too
-_SOLVED = (proxqp.PROXQP_SOLVED, proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,8 @@ class QPSettings:
     eps_abs: ProxQP's absolute accuracy; max_iter: its iteration cap; active_tolerance:
     a bound counts as active if its dual is above this (ProxQP's scaled units);
     task_tolerance [-]: a tick counts as `task` (not met) if the task error, relative to
-    the demand in the W metric, exceeds it.
+    the demand in the W metric, exceeds it; box_penalty [-]: when no motion meets every
+    bound, the weight (times M) of the pull into the box (the effort limits stay hard).
     """
 
     residual_priority: float = 100.0
@@ -99,6 +101,7 @@ class QPSettings:
     max_iter: int = 200
     active_tolerance: float = 1e-9
     task_tolerance: float = 1e-6
+    box_penalty: float = 1e3
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -145,6 +148,24 @@ class JointBox:
     lower_is_position: np.ndarray
     upper_is_position: np.ndarray
     conflict: np.ndarray
+
+
+@dataclass(frozen=True)
+class QPSolution:
+    """One tick's answer: qdd (7) [rad/s^2]; effort (7) bool: the joints at an effort
+    limit; lower, upper (7) bool: the box's active sides; infeasible: the bounds admit no
+    motion (the fallback's answer: effort hard, box penalized); task_error [-]: the
+    task's error relative to its demand (`QPShapingController.task_error`); multipliers
+    (14): ProxQP's duals z of the effort rows then of the box (> 0 at an upper side, < 0
+    at a lower one; zeros when no QP was solved; the box's zero in the fallback)."""
+
+    qdd: np.ndarray
+    effort: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    infeasible: bool
+    task_error: float
+    multipliers: np.ndarray
 
 
 class QPShapingController:
@@ -279,22 +300,17 @@ class QPShapingController:
         self.last_solve_time = 0.0
         if ((np.abs(terms.tau) <= limit).all() and (qdd_star >= box.lower).all()
                 and (qdd_star <= box.upper).all() and not box.conflict.any()):
-            qdd = qdd_star
-            active_effort = active_lower = active_upper = np.zeros(n, dtype=bool)
-            task_error, infeasible = 0.0, False
+            solution = QPSolution(qdd_star, *(np.zeros(n, dtype=bool),) * 3, False, 0.0,
+                                  np.zeros(2 * n))
+            tau, qp_dd_applied, u_applied = terms.tau, terms.qp_dd, u
         else:
-            qdd, active_effort, active_lower, active_upper, infeasible = self._solve(
-                terms, box, offset)
-            task_error = self._task_error(terms, qdd)
-        tau = np.minimum(np.maximum(terms.M @ qdd + offset, -limit), limit)
+            solution = self.solve_qp(terms, box)
+            tau = np.minimum(np.maximum(terms.M @ solution.qdd + offset, -limit), limit)
+            qp_dd_applied, u_applied = self.shaping.applied(terms, solution.qdd)
+        qdd = solution.qdd
         self.shaping.qdd_applied = qdd
-        if qdd is qdd_star:
-            qp_dd_applied, u_applied = terms.qp_dd, u
-        else:
-            qp_dd_applied, u_applied = self.shaping.applied(terms, qdd)
-        self._count(terms, box, active_effort, active_lower, active_upper, infeasible,
-                    task_error)
-        return ShapingOutput(tau=tau, tau_command=terms.tau, saturated=active_effort,
+        self._count(terms, box, solution)
+        return ShapingOutput(tau=tau, tau_command=terms.tau, saturated=solution.effort,
                              qp_dd_des=terms.qp_dd, s_dd_des=terms.s_dd, pole=terms.pole,
                              qp_dd_applied=qp_dd_applied, u_applied=u_applied)
 
@@ -323,16 +339,16 @@ class QPShapingController:
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = int(settings.max_iter)
         qp.settings.verbose = False
-        qp.settings.primal_infeasibility_solving = True
         qp.settings.initial_guess = proxqp.WARM_START_WITH_PREVIOUS_RESULT
         return qp
 
-    def _solve(self, terms: ShapingTerms, box: JointBox, offset: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
-        """ProxQP on this tick's problem: (qdd, effort active (7), box lower / upper
-        active (7 each), infeasible)."""
+    def solve_qp(self, terms: ShapingTerms, box: JointBox) -> QPSolution:
+        """ProxQP on the tick's problem (module docstring) for the shaping terms and the
+        box, warm-started from the last solve (cold if that fails). RuntimeError if
+        ProxQP fails, named with its status."""
         H = self.hessian(terms)
         g = -H @ terms.qdd
+        offset = terms.nle - terms.J.T @ terms.wrench
         limit = self.arm.effort_limit
         lower_tau, upper_tau = -limit - offset, limit - offset
         qp = self._qp
@@ -343,27 +359,48 @@ class QPShapingController:
                       u_box=box.upper, update_preconditioner=True)
             qp.solve()
             status = qp.results.info.status
-        if status not in _SOLVED:  # the first tick, or the warm start failed: cold start
+        if status != proxqp.PROXQP_SOLVED:  # first tick, or the warm start failed: cold
             self.qp_cold_starts += 1
             if self._initialized:  # a fresh object: none of the failed solve's state
                 self._qp = qp = self._new_qp()
             qp.init(H, g, None, None, terms.M, lower_tau, upper_tau, box.lower, box.upper)
             qp.solve()
             status = qp.results.info.status
-        self.last_solve_time = time.perf_counter() - started
-        self._initialized = status in _SOLVED
-        if not self._initialized:
-            raise RuntimeError(f"ProxQP failed ({status.name}) at q = {terms.q}")
-        results = qp.results
-        self.qp_solves += 1
-        self.qp_iterations += int(results.info.iter)
+        self._initialized = status == proxqp.PROXQP_SOLVED
         n = self.arm.nq
-        z = results.z
         tol = self.settings.active_tolerance
-        return (results.x.copy(), np.abs(z[:n]) > tol, z[n:] < -tol, z[n:] > tol,
-                status == proxqp.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)
+        if self._initialized:
+            results = qp.results
+            self.qp_solves += 1
+            self.qp_iterations += int(results.info.iter)
+            self.last_solve_time = time.perf_counter() - started
+            z, qdd = results.z.copy(), results.x.copy()
+            return QPSolution(qdd, np.abs(z[:n]) > tol, z[n:] < -tol, z[n:] > tol, False,
+                              self.task_error(terms, qdd), z)
+        # No motion meets every bound (the torques cannot brake hard enough): the effort
+        # limits stay hard (the plant's), the box becomes a stiff pull towards it.
+        target = np.minimum(np.maximum(terms.qdd, box.lower), box.upper)
+        penalty = self.settings.box_penalty * terms.M
+        fallback = proxqp.dense.QP(n, 0, n, False)
+        fallback.settings.eps_abs = self.settings.eps_abs
+        fallback.settings.eps_rel = 0.0
+        fallback.settings.verbose = False
+        fallback.init(H + penalty, g - penalty @ target, None, None, terms.M, lower_tau,
+                      upper_tau)
+        fallback.solve()
+        self.last_solve_time = time.perf_counter() - started
+        if fallback.results.info.status != proxqp.PROXQP_SOLVED:
+            raise RuntimeError(f"ProxQP failed ({status.name}, then "
+                               f"{fallback.results.info.status.name}) at q = {terms.q}")
+        self.qp_solves += 1
+        self.qp_iterations += int(fallback.results.info.iter)
+        qdd, z = fallback.results.x.copy(), fallback.results.z
+        slack = tol * (1.0 + np.abs(box.lower) + np.abs(box.upper))
+        return QPSolution(qdd, np.abs(z) > tol, qdd <= box.lower + slack,
+                          qdd >= box.upper - slack, True, self.task_error(terms, qdd),
+                          np.concatenate([z, np.zeros(n)]))
 
-    def _task_error(self, terms: ShapingTerms, qdd: np.ndarray) -> float:
+    def task_error(self, terms: ShapingTerms, qdd: np.ndarray) -> float:
         """|Js (qdd - qdd*)|_W / |s_dd*|_W: the task's error relative to its demand."""
         Js, weights = self.task_matrices(terms)
         error = Js @ (qdd - terms.qdd)
@@ -371,20 +408,20 @@ class QPShapingController:
         return float(math.sqrt(error @ (weights * error))
                      / max(math.sqrt(demand @ (weights * demand)), 1e-12))
 
-    def _count(self, terms: ShapingTerms, box: JointBox, effort: np.ndarray,
-               lower: np.ndarray, upper: np.ndarray, infeasible: bool,
-               task_error: float) -> None:
+    def _count(self, terms: ShapingTerms, box: JointBox, solution: QPSolution) -> None:
         """Update the counters with this tick's active bounds."""
         self.steps += 1
         ratio = float(np.max(np.abs(terms.tau) / self.arm.effort_limit))
         self.peak_effort_ratio = max(self.peak_effort_ratio, ratio)
+        task_error = solution.task_error
         self.peak_task_error = max(self.peak_task_error, task_error)
+        lower, upper, effort = solution.lower, solution.upper, solution.effort
         position = (lower & box.lower_is_position) | (upper & box.upper_is_position)
         velocity = (lower | upper) & ~position
         per_joint = {"effort": effort, "velocity": velocity, "position": position,
                      "conflict": box.conflict}
         active = {kind: bool(joints.any()) for kind, joints in per_joint.items()}
-        active["infeasible"] = infeasible
+        active["infeasible"] = solution.infeasible
         active["task"] = task_error > self.settings.task_tolerance
         for kind in BOUND_KINDS:
             if not active[kind]:
