@@ -152,6 +152,21 @@ def test_crossed_bounds_are_resolved_for_the_position_and_counted(arm: TalosArm)
     assert controller.bound_joint_steps["conflict"][6] == 1
 
 
+def test_task_rows_map_joint_accelerations_to_the_coordinate_accelerations(
+        arm: TalosArm) -> None:
+    # Js qdd + (the terms' s_dd* - Js qdd*) is s_dd of talos.pole_acceleration
+    controller = qp_controller(arm)
+    rng = np.random.default_rng(11)
+    q, v = arm.q_nominal + 0.2 * rng.standard_normal(7), 0.5 * rng.standard_normal(7)
+    terms = controller.shaping.terms(q, v, np.array([5.0, -3.0, 0.4, 0.2]), np.zeros(6))
+    Js, weights = controller.task_matrices(terms)
+    qdd = 5.0 * rng.standard_normal(7)
+    np.testing.assert_allclose(terms.s_dd + Js @ (qdd - terms.qdd),
+                               arm.pole_acceleration(q, v, qdd), atol=1e-9)
+    np.testing.assert_allclose(weights[[0, 1, 3, 4]],
+                               np.diag(BODY.mass_matrix(terms.pole.q_p)))
+
+
 # ---- the nearest feasible motion -------------------------------------------------------
 
 

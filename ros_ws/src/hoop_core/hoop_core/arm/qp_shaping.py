@@ -67,7 +67,7 @@ from hoop_core.arm.inertia_shaping import (
     ShapingOutput,
     ShapingTerms,
 )
-from hoop_core.arm.talos import TalosArm, euler_xyz_rate_matrix
+from hoop_core.arm.talos import TalosArm
 
 _LOG = logging.getLogger(__name__)
 BOUND_KINDS = ("effort", "velocity", "position", "conflict", "infeasible", "task")
@@ -316,10 +316,15 @@ class QPShapingController:
 
     def task_matrices(self, terms: ShapingTerms) -> tuple[np.ndarray, np.ndarray]:
         """(Js (6 x 7), W (6)): joint accelerations to pole coordinate accelerations at the
-        state of `terms`, and the task's weights (module docstring)."""
-        pole = terms.pole
-        Js = terms.J.copy()
-        Js[3:] = np.linalg.solve(euler_xyz_rate_matrix(pole.s[3:]), terms.J[3:])
+        state of `terms` (the angular rows through E^-1, `talos.euler_xyz_rates` on each
+        column), and the task's weights (module docstring)."""
+        pole, J = terms.pole, terms.J
+        c1, s1 = math.cos(pole.s[3]), math.sin(pole.s[3])
+        c2, s2 = math.cos(pole.s[4]), math.sin(pole.s[4])
+        Js = J.copy()
+        Js[5] = (c1 * J[5] - s1 * J[4]) / c2
+        Js[3] = J[3] - s2 * Js[5]
+        Js[4] = c1 * J[4] + s1 * J[5]
         apparent = np.diag(self.body.mass_matrix(pole.q_p))
         weights = np.array([apparent[0], apparent[1], self._residual[0], apparent[2],
                             apparent[3], self._residual[1]])
@@ -327,7 +332,10 @@ class QPShapingController:
 
     def hessian(self, terms: ShapingTerms) -> np.ndarray:
         """H (7 x 7) of the cost: Js^T W Js + eps M."""
-        Js, weights = self.task_matrices(terms)
+        return self._hessian(terms, *self.task_matrices(terms))
+
+    def _hessian(self, terms: ShapingTerms, Js: np.ndarray, weights: np.ndarray
+                 ) -> np.ndarray:
         return Js.T @ (weights[:, None] * Js) + self.settings.null_space_weight * terms.M
 
     def _new_qp(self) -> proxqp.dense.QP:
@@ -346,7 +354,8 @@ class QPShapingController:
         """ProxQP on the tick's problem (module docstring) for the shaping terms and the
         box, warm-started from the last solve (cold if that fails). RuntimeError if
         ProxQP fails, named with its status."""
-        H = self.hessian(terms)
+        Js, weights = self.task_matrices(terms)
+        H = self._hessian(terms, Js, weights)
         g = -H @ terms.qdd
         offset = terms.nle - terms.J.T @ terms.wrench
         limit = self.arm.effort_limit
@@ -376,7 +385,7 @@ class QPShapingController:
             self.last_solve_time = time.perf_counter() - started
             z, qdd = results.z.copy(), results.x.copy()
             return QPSolution(qdd, np.abs(z[:n]) > tol, z[n:] < -tol, z[n:] > tol, False,
-                              self.task_error(terms, qdd), z)
+                              self._task_error(terms, qdd, Js, weights), z)
         # No motion meets every bound (the torques cannot brake hard enough): the effort
         # limits stay hard (the plant's), the box becomes a stiff pull towards it.
         target = np.minimum(np.maximum(terms.qdd, box.lower), box.upper)
@@ -397,12 +406,17 @@ class QPShapingController:
         qdd, z = fallback.results.x.copy(), fallback.results.z
         slack = tol * (1.0 + np.abs(box.lower) + np.abs(box.upper))
         return QPSolution(qdd, np.abs(z) > tol, qdd <= box.lower + slack,
-                          qdd >= box.upper - slack, True, self.task_error(terms, qdd),
+                          qdd >= box.upper - slack, True,
+                          self._task_error(terms, qdd, Js, weights),
                           np.concatenate([z, np.zeros(n)]))
 
     def task_error(self, terms: ShapingTerms, qdd: np.ndarray) -> float:
         """|Js (qdd - qdd*)|_W / |s_dd*|_W: the task's error relative to its demand."""
-        Js, weights = self.task_matrices(terms)
+        return self._task_error(terms, qdd, *self.task_matrices(terms))
+
+    @staticmethod
+    def _task_error(terms: ShapingTerms, qdd: np.ndarray, Js: np.ndarray,
+                    weights: np.ndarray) -> float:
         error = Js @ (qdd - terms.qdd)
         demand = terms.s_dd
         return float(math.sqrt(error @ (weights * error))
