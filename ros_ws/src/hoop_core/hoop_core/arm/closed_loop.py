@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -62,7 +62,8 @@ class ArmLoopRun:
     kinematics; extra: the loop's series and the plant's DIAGNOSTICS per tick, wall_time);
     log: the arm's joints, torques and F/T readings (`ArmLog`); arm: the arm;
     scenario; saturated_steps, saturated_joint_steps (7): the shaping's saturation
-    counts; saturation: its one-line report.
+    counts; saturation: its one-line report; bound_steps: its ticks with a bound active
+    per kind (`QPShapingController.bound_steps`; effort only for the unconstrained one).
     """
 
     run: Trajectory
@@ -72,6 +73,7 @@ class ArmLoopRun:
     saturated_steps: int
     saturated_joint_steps: np.ndarray
     saturation: str
+    bound_steps: dict[str, int] = field(default_factory=dict)
 
     @property
     def wall_time(self) -> float:
@@ -131,6 +133,7 @@ class ArmLoopRun:
             "periods": int(log.tau.shape[0]),
             "saturated_periods": self.saturated_steps,
             "saturation": self.saturation,
+            "bound_periods": dict(self.bound_steps),
         }
 
 
@@ -172,4 +175,5 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     return ArmLoopRun(run=run, log=plant.log(), arm=plant.arm, scenario=scenario,
                       saturated_steps=shaping.saturated_steps,
                       saturated_joint_steps=shaping.saturated_joint_steps.copy(),
-                      saturation=shaping.saturation_report())
+                      saturation=shaping.saturation_report(),
+                      bound_steps=shaping.bound_steps())
