@@ -6,14 +6,17 @@ per control tick and the whole shaping step, and the offline arm loop's real-tim
    (no bound binds) and from a start off it (the hoop 1 cm high: bounds bind in most
    ticks of the first seconds).
 2. Replays them through a fresh `QPShapingController` (the ticks in order, so ProxQP's
-   warm start sees the sequence the loop gave it): per tick the wall time of
+   warm start sees the sequence the loop gave it): per tick the wall and thread CPU time
+   (the CPU time is less sensitive to the other processes of a shared machine) of
    `QPShapingController.solve_qp` (ProxQP's update and solve, warm-started; forced on
    every tick, also where the unconstrained answer is feasible and `step` would not
    solve), of `step` (the terms, the bounds, the QP only where needed) and, for
    comparison, of `InertiaShapingController.step`.
 3. Times `run_arm_closed_loop` on the orbit with each shaping, interleaved.
 
-Prints the medians and 99th percentiles [us] and `uptime` (the machine is shared).
+Prints the medians and 99th percentiles [us] and `uptime` (the machine is shared), and
+the loops' real-time factors (wall clock) and CPU-time factors (simulated time per
+process CPU second).
 
 Run: .venv/bin/python bench/bench_qp.py [--duration 2] [--loop 5] [--repeat 2]
 """
@@ -23,6 +26,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -69,10 +73,21 @@ def record(start: tuple[np.ndarray, np.ndarray], duration: float) -> list[tuple]
     return recorders[0].inputs
 
 
-def percentiles(samples: list[float]) -> str:
-    us = 1e6 * np.array(samples)
-    return (f"median {np.median(us):6.1f} us, p99 {np.percentile(us, 99):6.1f} us "
-            f"(n = {us.size})")
+def percentiles(wall: list[float], cpu: list[float]) -> str:
+    """Median and 99th percentile of wall and thread CPU times [us]."""
+    w, c = 1e6 * np.array(wall), 1e6 * np.array(cpu)
+    return (f"wall median {np.median(w):6.1f}, p99 {np.percentile(w, 99):7.1f} us; "
+            f"CPU median {np.median(c):6.1f}, p99 {np.percentile(c, 99):7.1f} us "
+            f"(n = {w.size})")
+
+
+def timed(fn: Callable[[], object], wall: list[float], cpu: list[float]) -> object:
+    """fn(), its wall and thread CPU times appended [s]."""
+    started, started_cpu = time.perf_counter(), time.thread_time()
+    result = fn()
+    wall.append(time.perf_counter() - started)
+    cpu.append(time.thread_time() - started_cpu)
+    return result
 
 
 def replay(inputs: list[tuple]) -> None:
@@ -83,32 +98,29 @@ def replay(inputs: list[tuple]) -> None:
     plain = ArmSetup(SCENARIO).make_shaping(arm)
     assert isinstance(qp, QPShapingController)
     assert isinstance(plain, InertiaShapingController)
-    solve, solve_bound, step, step_plain = [], [], [], []
+    times: dict[str, tuple[list[float], list[float]]] = {
+        name: ([], []) for name in ("solve", "solve_bound", "step", "plain")}
     for q, v, u, w in inputs:  # solve_qp on every tick, warm-started along the sequence
         terms = qp.shaping.terms(q, v, u, w)
         box = qp.box(q, v)
-        started = time.perf_counter()
-        solution = qp.solve_qp(terms, box)
-        elapsed = time.perf_counter() - started
-        solve.append(elapsed)
+        wall, cpu = times["solve"]
+        solution = timed(lambda terms=terms, box=box: qp.solve_qp(terms, box), wall, cpu)
         if solution.effort.any() or solution.lower.any() or solution.upper.any():
-            solve_bound.append(elapsed)
+            times["solve_bound"][0].append(wall[-1])
+            times["solve_bound"][1].append(cpu[-1])
         qp.shaping.qdd_applied = solution.qdd
     qp.reset()
     for q, v, u, w in inputs:
-        started = time.perf_counter()
-        qp.step(q, v, u, w)
-        step.append(time.perf_counter() - started)
-        started = time.perf_counter()
-        plain.step(q, v, u, w)
-        step_plain.append(time.perf_counter() - started)
-    print(f"  solve_qp (ProxQP update + solve, every tick): {percentiles(solve)}")
-    if solve_bound:
-        print(f"  solve_qp, ticks with a bound active:          {percentiles(solve_bound)}")
-    print(f"  QPShapingController.step:                     {percentiles(step)}; "
-          f"{qp.qp_solves} QP solves, {qp.qp_iterations / max(qp.qp_solves, 1):.1f} "
+        timed(lambda q=q, v=v, u=u, w=w: qp.step(q, v, u, w), *times["step"])
+        timed(lambda q=q, v=v, u=u, w=w: plain.step(q, v, u, w), *times["plain"])
+    print(f"  solve_qp (H, ProxQP update + solve; every tick): {percentiles(*times['solve'])}")
+    if times["solve_bound"][0]:
+        print(f"  solve_qp, ticks with a bound active:             "
+              f"{percentiles(*times['solve_bound'])}")
+    print(f"  QPShapingController.step:                        {percentiles(*times['step'])}"
+          f"; {qp.qp_solves} QP solves, {qp.qp_iterations / max(qp.qp_solves, 1):.1f} "
           f"iterations each, {qp.qp_cold_starts} cold starts")
-    print(f"  InertiaShapingController.step:                {percentiles(step_plain)}")
+    print(f"  InertiaShapingController.step:                   {percentiles(*times['plain'])}")
 
 
 def main() -> None:
@@ -125,13 +137,16 @@ def main() -> None:
         print(f"{name}:")
         replay(record(start, args.duration))
     print(f"offline arm loop, {args.loop:g} s from the orbit (interleaved):")
-    factors: dict[str, list[float]] = {"unconstrained": [], "qp": []}
+    factors: dict[str, list[tuple[float, float]]] = {"unconstrained": [], "qp": []}
     for _ in range(args.repeat):
         for shaping, values in factors.items():
+            started = time.process_time()
             run = run_arm_closed_loop(SCENARIO, args.loop, orbit, shaping=shaping)
-            values.append(run.realtime_factor)
+            cpu = time.process_time() - started  # with the loop's set-up (a few 0.1 s)
+            values.append((run.realtime_factor, float(run.run.t[-1]) / cpu))
     for shaping, values in factors.items():
-        print(f"  {shaping}: real-time factor " + ", ".join(f"{f:.2f}" for f in values))
+        print(f"  {shaping}: real-time factor " + ", ".join(f"{f:.2f}" for f, _ in values)
+              + "; CPU-time factor " + ", ".join(f"{c:.2f}" for _, c in values))
     print(f"uptime: {os.popen('uptime').read().strip()}")
 
 

@@ -1,10 +1,11 @@
 """The graph on TALOS's arm (plant talos_arm, issue #5), lockstep: 3 s runs of the
 default arm scenario shared by the tests, one with the hoop estimator on truth samples
 and one on the camera (the default: hoop_vision_emu's frames, the camera estimator
-handed the orbit's hoop state at the start), and a short run whose arm cannot hold a
-heavy pole (saturation, then a joint limit). The arm graph equals the offline arm loop
-(run_arm_closed_loop: the same torque plant and shaping, split over hoop_sim and
-hoop_control) bit for bit on truth samples, and follows it on the camera."""
+handed the orbit's hoop state at the start), and a short run with a pole too heavy for
+the unconstrained shaping (the QP shaping keeps the arm inside its limits, counted). The
+arm graph equals the offline arm loop (run_arm_closed_loop: the same torque plant and
+shaping, split over hoop_sim and hoop_control) bit for bit on truth samples, and follows
+it on the camera."""
 
 from __future__ import annotations
 
@@ -168,27 +169,31 @@ def test_diagnostics_report_the_arm(graph_run):
     assert sim.values["plant"] == "talos_arm" and sim.number("arm_steps") == N_TICKS - 1
 
 
-def test_a_heavy_pole_saturates_counted_and_stops_at_a_joint_limit(tmp_path, launch,
-                                                                    config_file):
-    """A 1 kg pole is beyond the arm: the shaping saturates (counted, WARN, in the summary)
-    and the wrist leaves its velocity limit within a few periods: the run ends there with
-    the joint named, exactly as the offline loop does."""
+def test_a_heavy_pole_is_held_inside_the_limits_by_the_qp_counted(tmp_path, launch,
+                                                                   config_file):
+    """A 1 kg pole is beyond the arm: the unconstrained shaping would saturate and the
+    wrist leave its velocity limit within a few periods; the QP shaping (the default,
+    docs/arm.md §8) keeps every joint inside its limits, its active bounds counted (WARN,
+    in the summary), exactly as the offline loop does."""
     config = config_file(tmp_path / "heavy.yaml", {"/**": {"pole_mass": 1.0}})
     result = launch(tmp_path / "run", "--plant", "talos_arm", "--estimator", "truth_samples",
                     "--duration", "1", "--config", str(config))
     assert result.returncode == 0, result.stdout + result.stderr
     summary = result.summary
     offline = run_arm_closed_loop(SCENARIO, 1.0, pole_mass=1.0)
-    assert offline.run.stop_reason.startswith("plant: joint limit: arm_left_")
-    assert summary["stop_reason"] == offline.run.stop_reason
+    unconstrained = run_arm_closed_loop(SCENARIO, 1.0, pole_mass=1.0, shaping="unconstrained")
+    assert unconstrained.run.stop_reason.startswith("plant: joint limit: arm_left_")
+    assert summary["stop_reason"] == offline.run.stop_reason == "completed"
     arm = summary["arm"]
     assert arm["saturated_periods"] == offline.saturated_steps > 0
     assert arm["saturation"] == offline.saturation
+    assert arm["bound_periods"] == offline.bound_steps and offline.bound_steps["velocity"] > 0
+    assert arm["peak_velocity_ratio"] < 1.0 and arm["peak_effort_ratio"] <= 1.0 + 1e-9
     source = RunSource.locate(result.out)
     sim = source.settings["hoop_sim"]
     run = GraphRun.read(source.bag, sim.model, sim.control_period, arm=sim.arm)
     control = run.status["hoop_control"]
-    assert control.level == 1 and "torque saturated" in control.message  # WARN
+    assert control.level == 1 and "arm:" in control.message  # WARN
     peak = float(np.max(np.abs(offline.log.tau_command) / offline.arm.effort_limit))
     assert math.isclose(control.number("arm_peak_effort_ratio"), peak, rel_tol=1e-5)
     assert np.array_equal(run.trajectory.q, offline.run.q)

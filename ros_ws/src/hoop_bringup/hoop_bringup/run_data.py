@@ -155,7 +155,9 @@ class GraphRun:
             saturated_steps=int(np.nan_to_num(control.number("arm_saturated_steps"))),
             saturated_joint_steps=np.nan_to_num(per_joint).astype(int),
             saturation=control.values.get("arm_saturation", "unknown (no hoop_control "
-                                                             "diagnostics)"))
+                                                             "diagnostics)"),
+            bound_steps={key.removeprefix("arm_bound_steps "): int(control.number(key))
+                         for key in control.values if key.startswith("arm_bound_steps ")})
         return cls(trajectory, stamps, status, skipped, arm_run)
 
     def stop_reason(self, sim_node: str = "hoop_sim") -> str | None:

@@ -5,6 +5,9 @@
   hoop model's pole coordinates.
 - `inertia_shaping`: joint torques that make the pole respond to the commanded u and the
   measured hoop wrench as the apparent body of Table I would.
+- `qp_shaping`: the same under the joint limits, one small QP per tick (ProxQP): effort,
+  velocity over the period, viability of the position limits; what was applied is
+  reported (u_applied) and every active bound counted.
 - `feasibility`: inverse kinematics and inverse dynamics of the arm along the ideal
   plant's steady wobble, for the arm scenarios.
 - `plant`: the coupled arm + pole + hoop model (`ArmCarrier` for `HoopPoleModel`), the

@@ -44,7 +44,7 @@ from hoop_core.model import HoopPoleModel
 
 SINGULAR_RATIO = 0.25  # manipulability / nominal below which a posture counts as singular
 SHAPINGS = ("unconstrained", "qp")  # ArmSetup.shaping: the torque layer (make_shaping)
-DEFAULT_SHAPING = "unconstrained"
+DEFAULT_SHAPING = "qp"  # docs/arm.md §8: the orbit as before, the perturbed starts inside
 
 
 @dataclass(frozen=True)
@@ -155,12 +155,18 @@ class ArmModeController:
                 ) -> ShapingOutput:
         """The shaping torques (`ShapingOutput.tau`, saturated) for the commanded u (4)
         and the measured hoop wrench (6); LinAlgError at a singular task Jacobian."""
+        before = self.shaping.bound_steps()
         out = self.shaping.step(q, v, u, hoop_wrench)
         if out.saturated.any():
             names = [n for n, s in zip(self.arm.joint_names, out.saturated, strict=True) if s]
             self._event(self.shaping.saturated_steps,
                         f"torque saturated ({', '.join(names)}; |tau|/limit "
                         f"{float(np.max(np.abs(out.tau_command) / self.arm.effort_limit)):.2f})")
+        for kind, count in self.shaping.bound_steps().items():
+            if kind != "effort" and count > before[kind]:
+                self._event(count, f"QP shaping: {kind} bound active (u_applied "
+                            f"{np.array2string(out.u_applied, precision=2)} for u "
+                            f"{np.array2string(u, precision=2)})")
         return out
 
     def _event(self, count: int, message: str) -> None:
@@ -175,8 +181,10 @@ class ArmModeController:
 
     @property
     def warning(self) -> bool:
-        """Any saturation, limit or singular-posture event since the start."""
-        return bool(self.shaping.saturated_steps or self.limit_ticks or self.singular_ticks)
+        """Any saturation (any active bound of the QP shaping), limit or singular-posture
+        event since the start."""
+        return bool(any(self.shaping.bound_steps().values()) or self.limit_ticks
+                    or self.singular_ticks)
 
     def diagnostic_values(self) -> dict[str, object]:
         """The arm's figures for /diagnostics (keys `arm_...`)."""

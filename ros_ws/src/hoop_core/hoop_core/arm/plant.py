@@ -36,6 +36,7 @@ import pinocchio as pin
 
 from hoop_core.arm.feasibility import ArmMotion, Feasibility, feasibility
 from hoop_core.arm.inertia_shaping import InertiaShapingController
+from hoop_core.arm.qp_shaping import QPShapingController
 from hoop_core.arm.talos import MODEL_INDEX, PoleState, TalosArm, rates_to_twist
 from hoop_core.integrate import RK4, ButcherTableau, rk_advance
 from hoop_core.model import HoopPoleModel, check_vector
@@ -407,9 +408,9 @@ class ArmPlant:
 
     params: the hoop and the apparent pole (Table I's 10 kg, the controller's model
     `self.model`, xy_rxry); shaping: the inertia-shaping controller of the arm that holds
-    the real pole (its `arm`); dt [s] and method: the integration step and method of the
-    torque plant `self.torque_plant` (an `ArmTorquePlant`; its coupled model is
-    `self.coupled`).
+    the real pole (its `arm`; unconstrained or the QP under the joint limits); dt [s] and
+    method: the integration step and method of the torque plant `self.torque_plant` (an
+    `ArmTorquePlant`; its coupled model is `self.coupled`).
 
     Per advance the shaping turns u and the torque plant's F/T reading (the hoop's wrench
     for the accelerations under the torque held up to that instant, one sample old; at
@@ -421,8 +422,8 @@ class ArmPlant:
     |tau_command| / limit) and arm_saturated_joints (how many the shaping saturated).
     """
 
-    def __init__(self, params: Params, shaping: InertiaShapingController, dt: float = 1e-3,
-                 method: ButcherTableau = RK4) -> None:
+    def __init__(self, params: Params, shaping: InertiaShapingController | QPShapingController,
+                 dt: float = 1e-3, method: ButcherTableau = RK4) -> None:
         self.shaping = shaping
         self.arm = shaping.arm
         self.model = HoopPoleModel(params, "xy_rxry")
