@@ -95,7 +95,7 @@ def replay(inputs: list[tuple]) -> None:
     setup = ArmSetup(SCENARIO, shaping="qp")
     arm = setup.make_arm()
     qp = setup.make_shaping(arm)
-    plain = ArmSetup(SCENARIO).make_shaping(arm)
+    plain = ArmSetup(SCENARIO, shaping="unconstrained").make_shaping(arm)
     assert isinstance(qp, QPShapingController)
     assert isinstance(plain, InertiaShapingController)
     times: dict[str, tuple[list[float], list[float]]] = {

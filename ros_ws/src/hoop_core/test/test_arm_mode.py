@@ -47,7 +47,9 @@ def test_pole_state_is_the_forward_kinematics_and_quiet_at_the_nominal_posture(
 
 
 def test_limit_singular_and_saturation_events_are_counted_and_logged_once() -> None:
-    controller = ArmModeController(ArmSetup.named(DEFAULT_ARM_SCENARIO))
+    # the unconstrained shaping's events (the QP's: test_qp_shaping)
+    controller = ArmModeController(ArmSetup.named(DEFAULT_ARM_SCENARIO,
+                                                  shaping="unconstrained"))
     arm = controller.arm
     q = arm.q_nominal.copy()
     q[6] = arm.lower[6] - 0.01  # beyond arm_left_7's lower limit

@@ -247,9 +247,10 @@ def test_first_reading_is_the_wrench_under_the_gravity_torque(
 
 def test_saturation_is_counted_and_a_joint_limit_stops_the_plant(
         orbit: tuple[np.ndarray, np.ndarray]) -> None:
-    """A huge u saturates the torques (counted) and throws the wrist past its velocity
-    limit within the period: the step says which joint, and keeps the last valid state."""
-    plant, _ = build_arm_loop(SCENARIO)
+    """A huge u saturates the unconstrained shaping's torques (counted) and throws the
+    wrist past its velocity limit within the period: the step says which joint, and keeps
+    the last valid state. (The QP shaping keeps it inside: test_qp_shaping.)"""
+    plant, _ = build_arm_loop(SCENARIO, shaping="unconstrained")
     start = plant.reset(*orbit)
     step = plant.advance(np.array([2000.0, 0.0, 0.0, 0.0]), SCENARIO.control_period)
     assert step.violation.startswith("joint limit: arm_left_5_joint at")

@@ -389,7 +389,7 @@ def orbit() -> tuple[np.ndarray, np.ndarray]:
 def test_orbit_closed_loop_with_the_qp_is_the_unconstrained_one(
         orbit: tuple[np.ndarray, np.ndarray]) -> None:
     qp = run_arm_closed_loop(SCENARIO, duration=1.0, start=orbit, shaping="qp")
-    plain = run_arm_closed_loop(SCENARIO, duration=1.0, start=orbit)
+    plain = run_arm_closed_loop(SCENARIO, duration=1.0, start=orbit, shaping="unconstrained")
     assert qp.run.stop_reason == COMPLETED
     np.testing.assert_array_equal(qp.log.tau, plain.log.tau)  # no bound binds on the orbit
     assert qp.saturated_steps == 0 and "QP shaping" in qp.saturation
@@ -401,9 +401,10 @@ def test_a_fast_hoop_is_kept_inside_the_limits_by_the_qp(
     # a wrist joint past its velocity limit at once; the QP keeps every joint inside
     q, nu = orbit[0].copy(), orbit[1].copy()
     nu[0] *= 1.05
-    plain = run_arm_closed_loop(SCENARIO, duration=1.0, start=(q, nu))
+    plain = run_arm_closed_loop(SCENARIO, duration=1.0, start=(q, nu),
+                                shaping="unconstrained")
     assert plain.run.stop_reason.startswith("plant: joint limit")
-    qp = run_arm_closed_loop(SCENARIO, duration=1.0, start=(q, nu), shaping="qp")
+    qp = run_arm_closed_loop(SCENARIO, duration=1.0, start=(q, nu))  # the default
     assert qp.run.stop_reason == COMPLETED
     usage = qp.usage()
     assert usage.peak_velocity_ratio < 1.0 and usage.peak_effort_ratio <= 1.0 + 1e-9

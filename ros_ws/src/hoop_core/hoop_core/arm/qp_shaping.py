@@ -207,6 +207,9 @@ class QPShapingController:
         self.velocity_bound = (1.0 - settings.velocity_margin) * arm.velocity_limit
         self.upper_bound = arm.upper - settings.position_margin
         self.lower_bound = arm.lower + settings.position_margin
+        self._velocity_bounds = np.concatenate([self.velocity_bound] * 2)
+        self._position_bounds = np.concatenate([self.upper_bound, -self.lower_bound])
+        self._decelerations = np.concatenate([self.deceleration] * 2)
         self._residual = np.array([settings.residual_priority * body.mass,
                                    settings.residual_priority * body.transverse_inertia])
         self.reset()
@@ -267,15 +270,16 @@ class QPShapingController:
         """The box on qdd at the measured state (q [rad], v [rad/s]): velocity limits over
         the control period and viability bounds of the position limits (module
         docstring); where they cross, the position bound wins."""
-        T = self.control_period
-        upper_v = (self.velocity_bound - v) / T
-        lower_v = (-self.velocity_bound - v) / T
-        upper_p = viability_upper(q, v, self.upper_bound, self.deceleration, T)
-        lower_p = -viability_upper(-q, -v, -self.lower_bound, self.deceleration, T)
-        upper_is_position = upper_p < upper_v
-        lower_is_position = lower_p > lower_v
-        upper = np.where(upper_is_position, upper_p, upper_v)
-        lower = np.where(lower_is_position, lower_p, lower_v)
+        # Both sides at once: the lower side is the upper one of the mirrored joint.
+        n = self.arm.nq
+        rates = np.concatenate([v, -v])
+        velocity = (self._velocity_bounds - rates) / self.control_period
+        position = viability_upper(np.concatenate([q, -q]), rates, self._position_bounds,
+                                   self._decelerations, self.control_period)
+        is_position = position < velocity
+        side = np.where(is_position, position, velocity)
+        upper, lower = side[:n], -side[n:]
+        upper_is_position, lower_is_position = is_position[:n], is_position[n:]
         conflict = lower > upper
         if conflict.any():  # a position bound beyond the other side's: it wins
             upper = np.where(conflict & lower_is_position, lower, upper)
