@@ -12,18 +12,24 @@ least position margin [rad], the ticks with a bound active per kind, and over th
 last 2 s the hoop's max |z_o - z_od| [m] and |gamma_dot - gamma_dot_d| [rad/s] and the
 least contact normal force [N].
 
+With --figures DIR, writes the joint figure (`plot_arm_joints`: torque, speed and margin
+envelopes against the limits) of each run to DIR/qp_start_<n>_<shaping>.png.
+
 Run: .venv/bin/python bench/arm_qp_starts.py [--duration 10] [--shaping qp unconstrained]
+     [--starts NAME ...] [--figures docs/figures/arm]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 
 import numpy as np
 
 from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
+from hoop_core.arm.figures import plot_arm_joints
 
 SCENARIO = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
 # name -> (index in q or nu, "q" | "nu", change: ("add", value) or ("scale", factor))
@@ -51,10 +57,15 @@ def start_state(orbit: tuple[np.ndarray, np.ndarray], name: str
 
 
 def row(name: str, orbit: tuple[np.ndarray, np.ndarray], duration: float,
-        shaping: str) -> str:
+        shaping: str, figures: Path | None) -> str:
     result = run_arm_closed_loop(SCENARIO, duration, start_state(orbit, name),
                                  shaping=shaping)
     run, log, arm = result.run, result.log, result.arm
+    if figures is not None and log.tau.shape[0] >= 2:
+        figures.mkdir(parents=True, exist_ok=True)
+        number = list(STARTS).index(name)
+        plot_arm_joints(result, figures / f"qp_start_{number}_{shaping}.png",
+                        title=f"{name}, {shaping} shaping: {run.stop_reason}")
     reason = run.stop_reason if run.stop_reason == "completed" else run.stop_reason[7:]
     if log.tau.shape[0] < 2:
         return f"| {name} | {reason} | - | - | - | - | - | - | - | - |"
@@ -76,6 +87,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--shaping", nargs="+", default=["qp", "unconstrained"])
     parser.add_argument("--starts", nargs="+", default=list(STARTS), choices=list(STARTS))
+    parser.add_argument("--figures", type=Path, default=None)
     args = parser.parse_args()
     print(f"uptime: {os.popen('uptime').read().strip()}")
     orbit = steady_orbit_state(SCENARIO)
@@ -87,7 +99,7 @@ def main() -> None:
               "| min normal force [N] |")
         print("|---|---|---|---|---|---|---|---|---|---|")
         for name in args.starts:
-            print(row(name, orbit, args.duration, shaping), flush=True)
+            print(row(name, orbit, args.duration, shaping, args.figures), flush=True)
 
 
 if __name__ == "__main__":
