@@ -185,9 +185,15 @@ def test_a_heavy_pole_is_held_inside_the_limits_by_the_qp_counted(tmp_path, laun
     assert unconstrained.run.stop_reason.startswith("plant: joint limit: arm_left_")
     assert summary["stop_reason"] == offline.run.stop_reason == "completed"
     arm = summary["arm"]
-    assert arm["saturated_periods"] == offline.saturated_steps > 0
-    assert arm["saturation"] == offline.saturation
-    assert arm["bound_periods"] == offline.bound_steps and offline.bound_steps["velocity"] > 0
+    # hoop_control also computes the command of the run's last tick (never applied): its
+    # counts may hold one tick more than the offline loop's
+    offline_counts = {**offline.bound_steps, "effort": offline.saturated_steps}
+    assert offline_counts["effort"] > 0 and offline_counts["velocity"] > 0
+    assert arm["saturated_periods"] - offline.saturated_steps in (0, 1)
+    assert set(arm["bound_periods"]) == set(offline_counts)
+    assert all(arm["bound_periods"][kind] - count in (0, 1)
+               for kind, count in offline_counts.items())
+    assert arm["saturation"].startswith("QP shaping: bounds active in effort")
     assert arm["peak_velocity_ratio"] < 1.0 and arm["peak_effort_ratio"] <= 1.0 + 1e-9
     source = RunSource.locate(result.out)
     sim = source.settings["hoop_sim"]

@@ -45,6 +45,9 @@ from hoop_core.model import HoopPoleModel
 SINGULAR_RATIO = 0.25  # manipulability / nominal below which a posture counts as singular
 SHAPINGS = ("unconstrained", "qp")  # ArmSetup.shaping: the torque layer (make_shaping)
 DEFAULT_SHAPING = "qp"  # docs/arm.md §8: the orbit as before, the perturbed starts inside
+_BOUND_EVENTS = {"velocity": "velocity bound active", "position": "position bound active",
+                 "conflict": "velocity and position bounds crossed",
+                 "infeasible": "no motion inside every bound", "task": "task not met"}
 
 
 @dataclass(frozen=True)
@@ -164,7 +167,7 @@ class ArmModeController:
                         f"{float(np.max(np.abs(out.tau_command) / self.arm.effort_limit)):.2f})")
         for kind, count in self.shaping.bound_steps().items():
             if kind != "effort" and count > before[kind]:
-                self._event(count, f"QP shaping: {kind} bound active (u_applied "
+                self._event(count, f"QP shaping: {_BOUND_EVENTS[kind]} (u_applied "
                             f"{np.array2string(out.u_applied, precision=2)} for u "
                             f"{np.array2string(u, precision=2)})")
         return out
