@@ -210,6 +210,9 @@ class QPShapingController:
         self._velocity_bounds = np.concatenate([self.velocity_bound] * 2)
         self._position_bounds = np.concatenate([self.upper_bound, -self.lower_bound])
         self._decelerations = np.concatenate([self.deceleration] * 2)
+        self._inverse_limit = 1.0 / arm.effort_limit
+        self._no_joint = np.zeros(n, dtype=bool)
+        self._no_joint.flags.writeable = False
         self._residual = np.array([settings.residual_priority * body.mass,
                                    settings.residual_priority * body.transverse_inertia])
         self.reset()
@@ -293,27 +296,26 @@ class QPShapingController:
         every bound (module docstring). ValueError on bad input, LinAlgError at a
         singular task Jacobian, RuntimeError if ProxQP fails (named with its status)."""
         terms = self.shaping.terms(q, v, u, hoop_wrench)  # validates the input
-        arm = self.arm
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
-        box = self.box(q, v)
-        offset = terms.nle - terms.J.T @ terms.wrench  # tau = M qdd + offset
-        limit = arm.effort_limit
+        box = self.box(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
         qdd_star = terms.qdd
-        n = arm.nq
         self.last_solve_time = 0.0
-        if ((np.abs(terms.tau) <= limit).all() and (qdd_star >= box.lower).all()
-                and (qdd_star <= box.upper).all() and not box.conflict.any()):
-            solution = QPSolution(qdd_star, *(np.zeros(n, dtype=bool),) * 3, False, 0.0,
-                                  np.zeros(2 * n))
-            tau, qp_dd_applied, u_applied = terms.tau, terms.qp_dd, u
-        else:
-            solution = self.solve_qp(terms, box)
-            tau = np.minimum(np.maximum(terms.M @ solution.qdd + offset, -limit), limit)
-            qp_dd_applied, u_applied = self.shaping.applied(terms, solution.qdd)
-        qdd = solution.qdd
-        self.shaping.qdd_applied = qdd
-        self._count(terms, box, solution)
+        peak = float((np.abs(terms.tau) * self._inverse_limit).max())
+        if (peak <= 1.0 and (qdd_star >= box.lower).all() and (qdd_star <= box.upper).all()
+                and not box.conflict.any()):  # the demand is feasible: it is the optimum
+            self.steps += 1
+            self.peak_effort_ratio = max(self.peak_effort_ratio, peak)
+            self.shaping.qdd_applied = qdd_star
+            return ShapingOutput(tau=terms.tau, tau_command=terms.tau,
+                                 saturated=self._no_joint, qp_dd_des=terms.qp_dd,
+                                 s_dd_des=terms.s_dd, pole=terms.pole,
+                                 qp_dd_applied=terms.qp_dd, u_applied=u)
+        solution = self.solve_qp(terms, box)
+        limit = self.arm.effort_limit
+        offset = terms.nle - terms.J.T @ terms.wrench  # tau = M qdd + offset
+        tau = np.minimum(np.maximum(terms.M @ solution.qdd + offset, -limit), limit)
+        qp_dd_applied, u_applied = self.shaping.applied(terms, solution.qdd)
+        self.shaping.qdd_applied = solution.qdd
+        self._count(box, solution, peak)
         return ShapingOutput(tau=tau, tau_command=terms.tau, saturated=solution.effort,
                              qp_dd_des=terms.qp_dd, s_dd_des=terms.s_dd, pole=terms.pole,
                              qp_dd_applied=qp_dd_applied, u_applied=u_applied)
@@ -426,11 +428,11 @@ class QPShapingController:
         return float(math.sqrt(error @ (weights * error))
                      / max(math.sqrt(demand @ (weights * demand)), 1e-12))
 
-    def _count(self, terms: ShapingTerms, box: JointBox, solution: QPSolution) -> None:
-        """Update the counters with this tick's active bounds."""
+    def _count(self, box: JointBox, solution: QPSolution, peak: float) -> None:
+        """Update the counters with a solved tick's active bounds and the demand's peak
+        |tau| / limit."""
         self.steps += 1
-        ratio = float(np.max(np.abs(terms.tau) / self.arm.effort_limit))
-        self.peak_effort_ratio = max(self.peak_effort_ratio, ratio)
+        self.peak_effort_ratio = max(self.peak_effort_ratio, peak)
         task_error = solution.task_error
         self.peak_task_error = max(self.peak_task_error, task_error)
         lower, upper, effort = solution.lower, solution.upper, solution.effort
