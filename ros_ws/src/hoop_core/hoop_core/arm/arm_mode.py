@@ -8,7 +8,8 @@ arm mode share, and hoop_control's arm part.
   forward kinematics of the measured joints (`pole_state`), then the joint torques for
   the controller's u and the measured hoop wrench (`torques`, the inertia shaping,
   saturated at the effort limits). Events are counted and reported, never silent:
-  torque saturation (the shaping's counters), measured joints beyond a position or
+  torque saturation and, with the QP shaping, every bound kind (the shaping's counters,
+  `bound_steps`), measured joints beyond a position or
   velocity limit or inside the shaping's limit zone (`ShapingGains.limit_margin` from a
   position limit), singular postures (manipulability below `singular_ratio` of the
   nominal posture's); `events()` gives each kind's first occurrence for the node's log,
@@ -37,34 +38,45 @@ from hoop_core.arm.inertia_shaping import (
     ShapingOutput,
 )
 from hoop_core.arm.plant import coupled_state, joint_limit_violation
+from hoop_core.arm.qp_shaping import QPShapingController
 from hoop_core.arm.talos import PoleMount, PoleState, TalosArm, grasp_offset
 from hoop_core.estimation.camera_estimator import Prior, handover_prior
 from hoop_core.model import HoopPoleModel
 
 SINGULAR_RATIO = 0.25  # manipulability / nominal below which a posture counts as singular
+SHAPINGS = ("unconstrained", "qp")  # ArmSetup.shaping: the torque layer (make_shaping)
+DEFAULT_SHAPING = "qp"  # docs/arm.md §8: the orbit as before, the perturbed starts inside
+_BOUND_EVENTS = {"velocity": "velocity bound active", "position": "position bound active",
+                 "conflict": "velocity and position bounds crossed",
+                 "infeasible": "no motion inside every bound", "task": "task not met"}
 
 
 @dataclass(frozen=True)
 class ArmSetup:
     """The arm scenario, the grasp (`talos.GRASP_NAMES`) and the real pole's mass [kg]:
-    what the plant and the controller must agree on. ValueError on an unknown grasp or a
-    bad mass."""
+    what the plant and the controller must agree on; shaping (`SHAPINGS`): the torque
+    layer of the controller, "unconstrained" (`InertiaShapingController`, saturated) or
+    "qp" (`QPShapingController`, inside the joint limits). ValueError on an unknown
+    grasp or shaping or a bad mass."""
 
     scenario: ArmScenario
     grasp: str = DEFAULT_GRASP
     pole_mass: float = 0.5
+    shaping: str = DEFAULT_SHAPING
 
     def __post_init__(self) -> None:
         if not isinstance(self.scenario, ArmScenario):
             raise TypeError(f"scenario must be an ArmScenario, got {type(self.scenario).__name__}")
+        if self.shaping not in SHAPINGS:
+            raise ValueError(f"unknown shaping {self.shaping!r}; expected one of {SHAPINGS}")
         _ = self.mount  # builds the mount: validates the grasp and the mass
 
     @classmethod
-    def named(cls, scenario: str, grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5
-              ) -> ArmSetup:
+    def named(cls, scenario: str, grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
+              shaping: str = DEFAULT_SHAPING) -> ArmSetup:
         """The setup of a scenario of `ARM_SCENARIOS` by name (ValueError if unknown)."""
         try:
-            return cls(ARM_SCENARIOS[scenario], grasp, pole_mass)
+            return cls(ARM_SCENARIOS[scenario], grasp, pole_mass, shaping)
         except KeyError:
             raise ValueError(f"unknown arm scenario {scenario!r}; expected one of "
                              f"{sorted(ARM_SCENARIOS)}") from None
@@ -92,12 +104,17 @@ class ArmSetup:
         q0, nu0 = steady_orbit_state(self.scenario)
         return handover_prior(q0[:5], nu0[:2])
 
-    def make_shaping(self, arm: TalosArm) -> InertiaShapingController:
+    def make_shaping(self, arm: TalosArm) -> InertiaShapingController | QPShapingController:
         """The inertia shaping onto Table I's apparent pole with the scenario's hoop,
-        looking half a control period ahead (docs/arm.md §2)."""
+        looking half a control period ahead (docs/arm.md §2), unconstrained or the QP
+        under the joint limits over the scenario's control period (docs/arm.md §8)."""
         scenario = self.scenario
-        return InertiaShapingController(arm, ApparentBody.from_params(scenario.params),
-                                        lookahead=0.5 * scenario.control_period)
+        body = ApparentBody.from_params(scenario.params)
+        lookahead = 0.5 * scenario.control_period
+        if self.shaping == "qp":
+            return QPShapingController(arm, body, lookahead=lookahead,
+                                       control_period=scenario.control_period)
+        return InertiaShapingController(arm, body, lookahead=lookahead)
 
 
 class ArmModeController:
@@ -148,12 +165,18 @@ class ArmModeController:
                 ) -> ShapingOutput:
         """The shaping torques (`ShapingOutput.tau`, saturated) for the commanded u (4)
         and the measured hoop wrench (6); LinAlgError at a singular task Jacobian."""
+        before = self.shaping.bound_steps()
         out = self.shaping.step(q, v, u, hoop_wrench)
         if out.saturated.any():
             names = [n for n, s in zip(self.arm.joint_names, out.saturated, strict=True) if s]
             self._event(self.shaping.saturated_steps,
                         f"torque saturated ({', '.join(names)}; |tau|/limit "
                         f"{float(np.max(np.abs(out.tau_command) / self.arm.effort_limit)):.2f})")
+        for kind, count in self.shaping.bound_steps().items():
+            if kind != "effort" and count > before[kind]:
+                self._event(count, f"QP shaping: {_BOUND_EVENTS[kind]} (u_applied "
+                            f"{np.array2string(out.u_applied, precision=2)} for u "
+                            f"{np.array2string(u, precision=2)})")
         return out
 
     def _event(self, count: int, message: str) -> None:
@@ -168,8 +191,10 @@ class ArmModeController:
 
     @property
     def warning(self) -> bool:
-        """Any saturation, limit or singular-posture event since the start."""
-        return bool(self.shaping.saturated_steps or self.limit_ticks or self.singular_ticks)
+        """Any saturation (any active bound of the QP shaping), limit or singular-posture
+        event since the start."""
+        return bool(any(self.shaping.bound_steps().values()) or self.limit_ticks
+                    or self.singular_ticks)
 
     def diagnostic_values(self) -> dict[str, object]:
         """The arm's figures for /diagnostics (keys `arm_...`)."""
@@ -193,6 +218,8 @@ class ArmModeController:
             values["arm_least_limit_margin_joint"] = arm.joint_names[j]
         for name, count in zip(arm.joint_names, shaping.saturated_joint_steps, strict=True):
             values[f"arm_saturated_steps {name}"] = int(count)
+        for kind, count in shaping.bound_steps().items():
+            values[f"arm_bound_steps {kind}"] = int(count)
         if self.last_event:
             values["arm_last_event"] = self.last_event
         return values

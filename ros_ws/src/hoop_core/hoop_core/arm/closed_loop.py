@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from hoop_core.arm.arm_mode import ArmSetup
+from hoop_core.arm.arm_mode import DEFAULT_SHAPING, ArmSetup
 from hoop_core.arm.feasibility import (
     DEFAULT_ARM_SCENARIO,
     DEFAULT_GRASP,
@@ -42,11 +42,12 @@ from hoop_core.vision.sensor import CameraConfig
 
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
-                   pole_mass: float = 0.5) -> tuple[ArmPlant, HoopController]:
+                   pole_mass: float = 0.5, shaping: str = DEFAULT_SHAPING
+                   ) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
-    contact at the scenario's z_od; shaping with lookahead half a control period:
-    `ArmSetup`) and the scenario's controller on its xy_rxry model."""
-    setup = ArmSetup(scenario, grasp, pole_mass)
+    contact at the scenario's z_od; the named shaping with lookahead half a control
+    period: `ArmSetup`) and the scenario's controller on its xy_rxry model."""
+    setup = ArmSetup(scenario, grasp, pole_mass, shaping)
     timing = scenario.timing
     plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()), timing.plant_dt,
                      timing.method)
@@ -61,7 +62,8 @@ class ArmLoopRun:
     kinematics; extra: the loop's series and the plant's DIAGNOSTICS per tick, wall_time);
     log: the arm's joints, torques and F/T readings (`ArmLog`); arm: the arm;
     scenario; saturated_steps, saturated_joint_steps (7): the shaping's saturation
-    counts; saturation: its one-line report.
+    counts; saturation: its one-line report; bound_steps: its ticks with a bound active
+    per kind (`QPShapingController.bound_steps`; effort only for the unconstrained one).
     """
 
     run: Trajectory
@@ -71,6 +73,7 @@ class ArmLoopRun:
     saturated_steps: int
     saturated_joint_steps: np.ndarray
     saturation: str
+    bound_steps: dict[str, int] = field(default_factory=dict)
 
     @property
     def wall_time(self) -> float:
@@ -130,6 +133,7 @@ class ArmLoopRun:
             "periods": int(log.tau.shape[0]),
             "saturated_periods": self.saturated_steps,
             "saturation": self.saturation,
+            "bound_periods": dict(self.bound_steps),
         }
 
 
@@ -139,7 +143,8 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
                         progress: Callable[[float], None] | None = None,
                         estimator: str = "truth_samples", camera: CameraConfig | None = None,
-                        seed: int = 0, handover: bool = True) -> ArmLoopRun:
+                        seed: int = 0, handover: bool = True,
+                        shaping: str = DEFAULT_SHAPING) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -147,10 +152,11 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     handover: the camera estimator starts from the start's hoop state
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
     before t = 0; without it the arm is held at u = 0 until two frames are in, which
-    throws it off its orbit, docs/arm.md)."""
+    throws it off its orbit, docs/arm.md); shaping: the arm's torque layer
+    (`arm_mode.SHAPINGS`)."""
     if isinstance(scenario, str):
-        scenario = ArmSetup.named(scenario, grasp, pole_mass).scenario
-    plant, controller = build_arm_loop(scenario, grasp, pole_mass)
+        scenario = ArmSetup.named(scenario, grasp, pole_mass, shaping).scenario
+    plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping)
     q0, nu0 = start if start is not None else steady_orbit_state(scenario)
     timing = scenario.timing
     prior = handover_prior(q0[:5], nu0[:2]) if handover else None
@@ -169,4 +175,5 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     return ArmLoopRun(run=run, log=plant.log(), arm=plant.arm, scenario=scenario,
                       saturated_steps=shaping.saturated_steps,
                       saturated_joint_steps=shaping.saturated_joint_steps.copy(),
-                      saturation=shaping.saturation_report())
+                      saturation=shaping.saturation_report(),
+                      bound_steps=shaping.bound_steps())
