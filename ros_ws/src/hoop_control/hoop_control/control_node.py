@@ -413,11 +413,13 @@ class ControlNode(GraphNode):
         tau = None
         if self.arm is not None:
             try:
-                tau = self.arm.torques(k, out.u).tau
+                shaped = self.arm.torques(k, out.u)
             except np.linalg.LinAlgError as error:
                 self._stop(stop_message(f"inertia shaping: {error}",
                                         k * self.settings.control_period))
                 return
+            tau = shaped.tau
+            self.tick.applied(shaped.u_applied)  # the QP at a limit: what was applied
             for event in self.arm.controller.events():
                 self.get_logger().warning(event)
         t_ns = k * self.settings.period_ns
@@ -467,7 +469,8 @@ class ControlNode(GraphNode):
             coords = dict(zip(CONTACT_COORDS, estimate.q_c, strict=True))
             values.update(estimate_age=estimate.age, gamma_dot=estimate.nu_h[0],
                           **{name: coords[name] for name in ("psi", "z_o", "phi")})
-        values.update(self.estimator.values(), hold_ticks=self.tick.hold_ticks)
+        values.update(self.estimator.values(), hold_ticks=self.tick.hold_ticks,
+                      limited_ticks=self.tick.limited_ticks)
         last = self.tick.last_out
         if last is not None:
             values.update(xi_norm=float(np.linalg.norm(last.xi)),

@@ -147,6 +147,8 @@ def run_closed_loop(
             reason = f"plant: {step.violation} at t = {t + T:.3f} s"
             break
         q, nu = step.q, step.nu
+        if step.applied is not None:
+            tick.applied(step.applied)
         if progress is not None and (k + 1) % 200 == 0:
             progress((k + 1) * T)
     wall = time.perf_counter() - started

@@ -36,13 +36,16 @@ class PlantStep:
     q (5+m), nu (2+m): the model state (SPEC §1); violation: why the plant left its domain
     during the advance (then q, nu are its last state inside it), None otherwise;
     diagnostics: scalar figures of the plant at that instant, by name (units in the
-    plant's documentation; none for the model plant).
+    plant's documentation; none for the model plant); applied: the input the plant
+    applied over the advance, where its actuators could not apply the command (the arm's
+    limits: the nearest feasible input, in the command's coordinates), None otherwise.
     """
 
     q: np.ndarray
     nu: np.ndarray
     violation: str | None = None
     diagnostics: dict[str, float] = field(default_factory=dict)
+    applied: np.ndarray | None = None
 
 
 class Plant(Protocol):

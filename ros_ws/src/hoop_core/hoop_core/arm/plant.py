@@ -28,6 +28,8 @@ pole are [force [N]; moment about the pole's centre of mass [N m]] in world axes
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 
@@ -477,7 +479,10 @@ class ArmPlant:
         if step.violation is not None:
             self._stopped = step.violation
             return self._read(math.nan, peak, saturated, step.violation)
-        return self._read(step.diagnostics["arm_contact_normal"], peak, saturated)
+        reading = self._read(step.diagnostics["arm_contact_normal"], peak, saturated)
+        if np.array_equal(out.u_applied, u):
+            return reading
+        return dataclasses.replace(reading, applied=out.u_applied)
 
     def log(self) -> ArmLog:
         """The arm's joints, torques and F/T readings since the reset (`ArmLog`)."""

@@ -15,7 +15,9 @@ measured pole state, the hoop's samples or frames: `hoop_core.estimation.estimat
    pole held still (`SafeHold`); otherwise the law `HoopController.step(t_k, q, nu)` on
    the estimate and the measured pole state. A law leaving its domain (or a singular
    matrix) ends the tick with `stop_reason` ("controller: ... at t = ... s") and no
-   output: the caller stops commanding.
+   output: the caller stops commanding;
+4. where the actuators could not apply the command (the arm's torque QP at a joint
+   limit), the caller says what was applied (`applied`): the next prediction uses it.
 """
 
 from __future__ import annotations
@@ -82,6 +84,8 @@ class ControlTick:
         self.safe_hold: SafeHold | None = None
         self.last_out: ControlOutput | None = None
         self.hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
+        self.limited_ticks = 0  # ticks whose input the actuators limited (`applied`)
+        self._state_est: tuple[np.ndarray, np.ndarray] | None = None
         self._nan_q, self._nan_nu = np.full(model.nq, np.nan), np.full(model.nv, np.nan)
 
     def enter_safe_hold(self, why: str, k: int, q_p: np.ndarray) -> None:
@@ -89,6 +93,20 @@ class ControlTick:
         if self.safe_hold is None:
             self.safe_hold = SafeHold(self.model, np.array(q_p, dtype=float), why,
                                       k * self.control_period)
+
+    def applied(self, u_applied: np.ndarray) -> None:
+        """The actuators applied u_applied [N, N m] for the last tick's command (TALOS's
+        arm under its limits: the nearest feasible input): the next tick's estimate is
+        predicted under it, and under the model's hoop acceleration for it, not under
+        the command (no wind-up). Nothing changes when it is the command."""
+        last = self.last_out
+        if last is None or np.array_equal(u_applied, last.u):
+            return
+        self.limited_ticks += 1
+        u_applied = np.array(u_applied, dtype=float)
+        v_p = (np.zeros(2) if self._state_est is None
+               else self.model.forward_dynamics(*self._state_est, u_applied)[:2])
+        self.last_out = dataclasses.replace(last, u=u_applied, v_p=v_p)
 
     def step(self, k: int, q_p: np.ndarray, qp_dot: np.ndarray) -> TickResult:
         """Tick k with the measured pole state q_p [m, rad], qp_dot [m/s, rad/s]."""
@@ -108,6 +126,7 @@ class ControlTick:
                               safe_hold_began=began)
         q_est = np.concatenate([estimate.q_c, q_p])
         nu_est = np.concatenate([estimate.nu_h, qp_dot])
+        self._state_est = (q_est, nu_est)
         if self.safe_hold is not None:
             out = dataclasses.replace(hold_output(self.model.m),
                                       u=self.safe_hold.u(q_est, nu_est))
