@@ -29,7 +29,6 @@ pole are [force [N]; moment about the pole's centre of mass [N m]] in world axes
 from __future__ import annotations
 
 import dataclasses
-
 import math
 from dataclasses import dataclass
 
