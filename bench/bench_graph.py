@@ -10,11 +10,14 @@ by hoop-launch on the paper's scenario.
     (default 60 s).
 
 Goals: lockstep real-time factor >= 2; realtime jitter p99 < 1 ms, < 0.5 % missed ticks.
-Each run gets a DDS domain of its own; the run folders go to --out (default a temporary
-folder). Figures depend on the machine and its load.
+Each run gets a DDS domain of its own (hoop-launch's: ROS_DOMAIN_ID if set, else a free
+one); the run folders go to --out (default a temporary folder). Figures depend on the
+machine and its load.
 
 Run: .venv/bin/python bench/bench_graph.py [--lockstep-duration S]
-     [--realtime-duration S] [--repeat N] [--out DIR]
+     [--realtime-duration S] [--repeat N] [--out DIR] [--skip-lockstep] [--timeout S]
+     [--launch-arg=ARG ...]   (passed to hoop-launch, e.g. --launch-arg=--no-rt,
+     --launch-arg=--plant=talos_arm, --launch-arg=--config=FILE)
 """
 
 from __future__ import annotations
@@ -33,13 +36,14 @@ JITTER_GOAL_MS = 1.0
 MISSED_GOAL = 0.005
 
 
-def launch(out: Path, domain_id: int, *args: str) -> tuple[dict, float]:
-    """Run hoop-launch; (summary.json, wall time of the launch [s])."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+def launch(out: Path, *args: str, timeout: float | None = None) -> tuple[dict, float]:
+    """Run hoop-launch (killed after timeout [s] of wall time, if given: its nodes then
+    get SIGTERM); (summary.json, wall time of the launch [s])."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     started = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "hoop_bringup.launch", "--quiet", "--out",
-                           str(out), *args], env=env, capture_output=True, text=True)
+                           str(out), *args], env=env, capture_output=True, text=True,
+                          timeout=timeout)
     wall = time.perf_counter() - started
     if proc.returncode != 0:
         sys.exit(f"hoop-launch failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
@@ -54,14 +58,19 @@ def main() -> None:
     parser.add_argument("--realtime-duration", type=float, default=60.0)
     parser.add_argument("--repeat", type=int, default=1, help="lockstep runs")
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--skip-lockstep", action="store_true")
+    parser.add_argument("--timeout", type=float, default=None,
+                        help="wall-time bound of each launch [s]")
+    parser.add_argument("--launch-arg", action="append", default=[],
+                        help="an option for hoop-launch (repeatable)")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="bench_graph_"))
-    domain = 150 + os.getpid() % 50
 
     print(f"lockstep, {args.lockstep_duration:g} s of sim time (run folders in {out}):")
-    for i in range(args.repeat):
-        summary, wall = launch(out / f"lockstep{i}", domain, "--mode", "lockstep",
-                               "--duration", str(args.lockstep_duration))
+    for i in range(0 if args.skip_lockstep else args.repeat):
+        summary, wall = launch(out / f"lockstep{i}", "--mode", "lockstep",
+                               "--duration", str(args.lockstep_duration), *args.launch_arg,
+                               timeout=args.timeout)
         rtf = summary["realtime_factor"]
         print(f"  real-time factor {rtf:5.2f} (goal >= {LOCKSTEP_GOAL_RTF:g})   "
               f"command wait p50 {summary['command_wait_ms_p50']:.3f} ms, "
@@ -69,8 +78,9 @@ def main() -> None:
               f"({summary['stop_reason']})")
 
     print(f"realtime, 200 Hz, {args.realtime_duration:g} s:")
-    summary, wall = launch(out / "realtime", domain + 1, "--mode", "realtime", "--duration",
-                           str(args.realtime_duration))
+    summary, wall = launch(out / "realtime", "--mode", "realtime", "--duration",
+                           str(args.realtime_duration), *args.launch_arg,
+                           timeout=args.timeout)
     periods = summary["timer_periods"]
     missed = summary["missed_ticks"] / max(periods, 1)
     held = summary["held_ticks"] / max(periods, 1)

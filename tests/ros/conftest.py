@@ -56,9 +56,10 @@ def _write_config(path: Path, blocks: dict) -> Path:
     return path
 
 
-def _child_pid(parent: int, module: str, timeout: float = 30.0) -> int:
+def _child_pid(parent: int, module: str, timeout: float = 120.0) -> int:
     """The pid of the launcher's child process running `python -m module` (waits up to
-    timeout [s] for it)."""
+    timeout [s] for it: the launcher imports the nodes and checks their parameters first,
+    slow on a loaded machine)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         for proc in Path("/proc").iterdir():

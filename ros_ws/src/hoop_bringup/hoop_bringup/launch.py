@@ -5,7 +5,7 @@ recorder) as separate processes, show its progress, stop it, and summarize the r
                 [--arm-scenario NAME] [--physics model|mujoco]
                 [--estimator camera|truth_samples]
                 [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
-                [--real-time-factor X] [--domain-id N] [--quiet]
+                [--real-time-factor X] [--domain-id N] [--no-rt] [--no-pin] [--quiet]
 
 Parameters: the nodes' config files (hoop_control/config/graph.yaml for the whole graph,
 then each package's config/default.yaml), then --config FILE (a ROS params file: a `/**`
@@ -39,6 +39,13 @@ inherited (a background job of a shell starts with SIGINT ignored), or when a no
 everything, the other nodes, then the recorder (SIGINT, then SIGTERM, then SIGKILL after
 a grace period each); the summary is written in every case. Exit 2: bad options or
 parameters.
+
+Real-time scheduling (realtime mode; hoop_bringup.scheduling): hoop_sim, hoop_control and
+hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim pinned to the last core, the
+other two to the one before; the recorder time-shared (niced); where the OS refuses, a
+warning names the node and it runs with normal scheduling. `--no-rt`: no SCHED_FIFO;
+`--no-pin`: no pinning. What each node asked for is written to <run>/graph.json
+(`scheduling`).
 """
 
 from __future__ import annotations
@@ -72,7 +79,7 @@ from hoop_graph.params import (
     parse_subscriber_counts,
 )
 
-from hoop_bringup import dds
+from hoop_bringup import dds, scheduling
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.reader import bag_info
 from hoop_bringup.bag.recover import recover
@@ -315,11 +322,16 @@ _PR_SET_PDEATHSIG = 1
 _LIBC = ctypes.CDLL(None, use_errno=True) if sys.platform.startswith("linux") else None
 
 
-def _child_setup(nice: int) -> None:
-    """In the child before exec (the launcher has no threads yet): lower its priority;
-    have it get SIGTERM if the launcher dies."""
-    if nice:
-        os.nice(nice)
+def _child_warning(message: str) -> None:
+    """A warning of the child setup, onto the child's output (its log; async-signal safe)."""
+    os.write(2, f"[{PROG}] warning: {message}\n".encode())
+
+
+def _child_setup(plan: scheduling.Scheduling) -> None:
+    """In the child before exec (the launcher has no threads yet): its scheduling
+    (priority, cores: `scheduling.child_setup`); have it get SIGTERM if the launcher
+    dies."""
+    scheduling.child_setup(plan, _child_warning)
     if _LIBC is not None:
         _LIBC.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -337,8 +349,9 @@ class Child:
     """One node process with its log file."""
 
     def __init__(self, node: NodeProcess, params_file: Path, log_dir: Path, env: dict,
-                 namespace: str) -> None:
+                 namespace: str, plan: scheduling.Scheduling | None = None) -> None:
         self.node = node
+        self.scheduling = plan or scheduling.Scheduling(nice=node.nice)
         self.log_path = log_dir / f"{node.name}.log"
         self._interrupted = False
         self._log = self.log_path.open("wb")
@@ -347,7 +360,7 @@ class Child:
              "-r", f"__ns:={namespace}"],
             stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT, env=env,
             start_new_session=True,  # Ctrl-C reaches the launcher only: it stops in order
-            preexec_fn=lambda: _child_setup(node.nice),
+            preexec_fn=lambda: _child_setup(self.scheduling),
         )
 
     @property
@@ -461,6 +474,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--domain-id", type=int,
                         help="DDS domain of the run (default: ROS_DOMAIN_ID if set, else a "
                              "free one of 200..232)")
+    parser.add_argument("--no-rt", action="store_true",
+                        help="realtime mode: no SCHED_FIFO for hoop_sim and hoop_control")
+    parser.add_argument("--no-pin", action="store_true",
+                        help="realtime mode: no pinning of the nodes to cores")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
@@ -508,8 +525,12 @@ class Launch:
         write_params(params_file, self.params)
         domain_id, source = graph_domain(self.args.domain_id)
         namespace = f"/hoop_{os.getpid()}"
+        plans = {node.name: scheduling.plan(node.name, node.nice, self.mode == "realtime",
+                                            not self.args.no_rt, not self.args.no_pin)
+                 for node in GRAPH}
         (self.out / "graph.json").write_text(json.dumps(
-            {"domain_id": domain_id, "domain_from": source, "namespace": namespace}) + "\n")
+            {"domain_id": domain_id, "domain_from": source, "namespace": namespace,
+             "scheduling": {name: plan.describe() for name, plan in plans.items()}}) + "\n")
         self.log(f"DDS domain {domain_id} ({source}), graph namespace {namespace}")
         env = dict(os.environ, ROS_LOG_DIR=str((log_dir / "ros").resolve()),
                    PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(domain_id))
@@ -522,7 +543,9 @@ class Launch:
         monitor = None
         try:
             for node in GRAPH:  # before any thread of ours: see _child_setup
-                self.children[node.name] = Child(node, params_file, log_dir, env, namespace)
+                self.children[node.name] = Child(node, params_file, log_dir, env, namespace,
+                                                 plans[node.name])
+            self._check_scheduling()
             monitor = Monitor(domain_id, namespace)
             code = self._watch(monitor)
         except Stopped as stop:
@@ -546,6 +569,18 @@ class Launch:
             if self.failure_detail:
                 print(self.failure_detail, file=sys.stderr)
         return code if summary is not None or code != EXIT_OK else EXIT_NODE_FAILED
+
+    def _check_scheduling(self) -> None:
+        """Log what each node runs at; a warning for a node that did not get its plan."""
+        for child in self.children.values():
+            plan = child.scheduling
+            if plan.rt_priority or plan.cpus is not None:
+                got = scheduling.applied(child.proc.pid, plan)
+                if got is None:
+                    self.log(f"{child.name}: {plan.describe()}")
+                else:
+                    self.log(f"warning: {child.name} asked {plan.describe()}, got {got}: "
+                             f"normal scheduling")
 
     def _watch(self, monitor: Monitor) -> int:
         """Until hoop_sim ends or a node dies; progress from hoop_sim's diagnostics."""
@@ -604,6 +639,10 @@ class Launch:
             result = recover(self.bag_dir, self.out / "bag_recovered")
         except BagError as exc:
             self.log(f"bag not recoverable: {exc}")
+            return None
+        except OSError as exc:  # the run folder's disk is full
+            self.log(f"cannot write the recovered bag into {self.out}: {exc}; recover it "
+                     f"elsewhere (hoop_bringup.bag.recover)")
             return None
         self.log(f"recovered {result.message_count} messages into {result.bag_dir}")
         return result.bag_dir

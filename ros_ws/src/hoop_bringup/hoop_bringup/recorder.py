@@ -187,7 +187,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the recorder (``ros2 run hoop_bringup hoop_recorder --ros-args -p output:=DIR``).
 
     argv: the whole command line, program name first (default sys.argv).
-    Returns 0 after a clean stop, 2 if the parameters are invalid or the bag cannot be made.
+    Returns 0 after a clean stop, 2 if the parameters are invalid or the bag cannot be made,
+    1 if writing the bag failed (a full disk): the error is printed, and what was written
+    before stays readable (`hoop_bringup.bag.recover` takes the complete chunks).
     """
     rclpy.init(
         args=list(argv) if argv is not None else sys.argv,
@@ -199,16 +201,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    error = None
     try:
         spin_until_signal(recorder)
-    finally:
+    except OSError as exc:  # the bag's disk is full, or gone
+        error = exc
+    try:
         counts = recorder.close()
-        recorder.get_logger().info(
-            f"wrote {sum(counts.values())} messages into {recorder.writer.bag_dir}: "
-            + ", ".join(f"{topic} {count}" for topic, count in sorted(counts.items()))
-        )
-        recorder.destroy_node()
-        rclpy.try_shutdown()
+    except OSError as exc:
+        error = error or exc
+        counts = recorder.writer.message_counts
+    recorder.get_logger().info(
+        f"wrote {sum(counts.values())} messages into {recorder.writer.bag_dir}: "
+        + ", ".join(f"{topic} {count}" for topic, count in sorted(counts.items())))
+    recorder.destroy_node()
+    rclpy.try_shutdown()
+    if error is not None:
+        print(f"{NODE_NAME}: error: cannot write the bag {recorder.writer.bag_dir}: {error}; "
+              f"the messages before are readable (hoop_bringup.bag.recover)",
+              file=sys.stderr, flush=True)
+        return 1
     return 0
 
 

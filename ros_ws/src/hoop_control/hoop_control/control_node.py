@@ -89,6 +89,7 @@ from hoop_graph.params import (
     ParamSpec,
     arm_setup,
 )
+from hoop_graph.tick_profile import TickProfile
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
@@ -231,6 +232,8 @@ class ControlNode(GraphNode):
         self._skipped_states = 0
         self._idle_streak = 0  # realtime: timer periods in a row without a new pole state
         self._control_timer = None
+        self.profile = TickProfile()
+        self._out: dict[str, JointState] = {}  # the command messages, reused per tick
         self.start_when_subscribed(self._subscribe_inputs)
 
     def _subscribe_inputs(self) -> None:
@@ -266,6 +269,7 @@ class ControlNode(GraphNode):
     def _on_pole_state(self, msg: JointState) -> None:
         if self.exit_code is not None or self.stop_reason is not None:
             return
+        self.profile.start()
         try:
             q_p, qp_dot = joint_arrays(msg, self._joint_names, ("position", "velocity"),
                                        POLE_JOINT_STATES)
@@ -273,9 +277,11 @@ class ControlNode(GraphNode):
         except MessageError as exc:
             self.drop(POLE_JOINT_STATES, exc)
             return
+        self.profile.lap("convert")
         if self.arm is not None:  # the arm's joints: the pole by forward kinematics
             q_p, qp_dot = self.arm.joints(k, q_p, qp_dot)
         self.estimator.pole(k, q_p)
+        self.profile.lap("compute")
         if self.settings.mode == "lockstep":
             self._pole[k] = (q_p, qp_dot)
             self._step_ready()
@@ -403,6 +409,7 @@ class ControlNode(GraphNode):
     def _compute(self, k: int, q_p: np.ndarray, qp_dot: np.ndarray) -> None:
         """The control tick k (`ControlTick`, as run_closed_loop), then the outputs."""
         started = time.perf_counter_ns()
+        self.profile.start()
         result = self.tick.step(k, q_p, qp_dot)
         if result.safe_hold_began is not None:
             self._say_safe_hold()
@@ -423,12 +430,24 @@ class ControlNode(GraphNode):
             for event in self.arm.controller.events():
                 self.get_logger().warning(event)
         t_ns = k * self.settings.period_ns
-        self._pub_effort.publish(joint_state(t_ns, self._pole_names, effort=out.u))
+        self.profile.lap("compute")
+        messages = self._out
+        messages[POLE_EFFORT_CMD] = joint_state(t_ns, self._pole_names, effort=out.u,
+                                                out=messages.get(POLE_EFFORT_CMD))
         if tau is not None:
-            self._pub_arm.publish(joint_state(t_ns, self._joint_names, effort=tau))
-        if result.estimate is not None:
-            self._pub_estimate.publish(contact_estimate(t_ns, result.estimate, result.q_est,
-                                                        result.nu_est, self.model))
+            messages[ARM_EFFORT_CMD] = joint_state(t_ns, self._joint_names, effort=tau,
+                                                   out=messages.get(ARM_EFFORT_CMD))
+        estimate = (None if result.estimate is None else
+                    contact_estimate(t_ns, result.estimate, result.q_est, result.nu_est,
+                                     self.model))
+        self.profile.lap("build")
+        self._pub_effort.publish(messages[POLE_EFFORT_CMD])
+        if tau is not None:
+            self._pub_arm.publish(messages[ARM_EFFORT_CMD])
+        if estimate is not None:
+            self._pub_estimate.publish(estimate)
+        self.profile.lap("publish")
+        self.profile.end_tick()
         self._last_tick = k
         self._commands += 1
         self._step_times_ns.append(time.perf_counter_ns() - started)
@@ -475,6 +494,7 @@ class ControlNode(GraphNode):
         if last is not None:
             values.update(xi_norm=float(np.linalg.norm(last.xi)),
                           eta_norm=float(np.linalg.norm(last.eta)))
+        values.update(self.profile.values())
         if s.mode == "realtime":
             values.update(idle_timer_periods=self._idle_timer_periods,
                           skipped_states=self._skipped_states)

@@ -12,6 +12,7 @@ Topic names and QoS are in `hoop_graph.contract`.
 
 from __future__ import annotations
 
+import array
 import math
 from collections.abc import Sequence
 
@@ -47,6 +48,12 @@ def stamp(time_ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
+def set_stamp(time: Time, time_ns: int) -> Time:
+    """Set a builtin_interfaces/Time to a time [ns] (non-negative), in place; returns it."""
+    time.sec, time.nanosec = divmod(int(time_ns), NS_PER_S)
+    return time
+
+
 def stamp_ns(time: Time) -> int:
     """Time [ns] of a builtin_interfaces/Time."""
     return time.sec * NS_PER_S + time.nanosec
@@ -61,23 +68,34 @@ def period_ns(period_s: float, name: str) -> int:
 
 
 # ---- joint states -------------------------------------------------------------------------
+def float64_array(values: np.ndarray) -> array.array:
+    """A float64[] message field's value from a numpy array, by its bytes: no Python list
+    (rclpy checks every element of a list it is given; an array('d') it takes as is)."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
 def joint_state(
     time_ns: int,
     names: Sequence[str],
     position: np.ndarray | None = None,
     velocity: np.ndarray | None = None,
     effort: np.ndarray | None = None,
+    out: JointState | None = None,
 ) -> JointState:
-    """A JointState stamped time_ns [ns] with the given arrays (in the order of names)."""
-    msg = JointState()
-    msg.header.stamp = stamp(time_ns)
-    msg.name = list(names)
+    """A JointState stamped time_ns [ns] with the given arrays (in the order of names).
+    out: a message this function built before for the same names and fields, refilled in
+    place (a publisher's message reused tick after tick: rclpy serializes on publish)."""
+    msg = out
+    if msg is None:
+        msg = JointState()
+        msg.name = list(names)
+    set_stamp(msg.header.stamp, time_ns)
     if position is not None:
-        msg.position = position.tolist()
+        msg.position = float64_array(position)
     if velocity is not None:
-        msg.velocity = velocity.tolist()
+        msg.velocity = float64_array(velocity)
     if effort is not None:
-        msg.effort = effort.tolist()
+        msg.effort = float64_array(effort)
     return msg
 
 

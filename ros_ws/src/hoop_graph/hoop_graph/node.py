@@ -30,6 +30,7 @@ from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from hoop_graph.contract import DIAGNOSTICS, GRAPH_QOS
+from hoop_graph.idle_gc import IdleCollector
 from hoop_graph.input_guard import InputGuard
 from hoop_graph.msg_conv import MessageError
 from hoop_graph.params import (
@@ -116,6 +117,7 @@ class GraphNode(Node):
         self._graph_publishers: dict[str, Publisher] = {}
         self._diagnostics = self.graph_publisher(DiagnosticArray, DIAGNOSTICS)
         self.inputs = InputGuard(self.get_logger().warning)
+        self.idle_gc = IdleCollector()  # started by run_node once the node is built
         self.clock_jumps_back = 0
         self._jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
@@ -248,7 +250,7 @@ class GraphNode(Node):
         if self.exit_code is None:
             self.check_foreign_publishers()
         level, message, values = self.diagnostic_status()
-        values = {**values, **self.inputs.diagnostic_values(),
+        values = {**values, **self.inputs.diagnostic_values(), **self.idle_gc.values(),
                   "clock_jumps_back": self.clock_jumps_back}
         if self.inputs.drops_since_last_report() and level == OK:
             level, message = WARN, f"{message}; dropping bad input ({self.inputs.last_dropped})"
@@ -316,11 +318,15 @@ def run_node(make_node: Callable[[], GraphNode], package: str,
             return EXIT_BAD_PARAMETERS
         executor = make_executor(node.params["executor"])
         executor.add_node(node)
+        if node.params["idle_gc"]:
+            node.idle_gc.start()
         while node.exit_code is None:
             if stop:
                 node.on_stop_signal()
                 break
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
+            node.idle_gc.collect()  # between callbacks: never inside a tick
+        node.idle_gc.stop()
         node.publish_diagnostics()
         # Unsubscribe first: our readers unmatch at once, so the peers' own acknowledgement
         # waits do not hang on a node that reads no more (until its DDS lease ends).

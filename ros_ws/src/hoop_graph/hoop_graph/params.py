@@ -252,6 +252,10 @@ COMMON_SPECS = (
     ParamSpec("executor", Parameter.Type.STRING, "rclpy executor of the node process",
               choices=EXECUTORS),
     ALLOWED_PUBLISHERS_SPEC,
+    ParamSpec("idle_gc", Parameter.Type.BOOL,
+              "after start-up freeze the objects held and collect garbage between callbacks "
+              "only, never inside one (hoop_graph.idle_gc); false: CPython's automatic "
+              "collector"),
 )
 
 

@@ -9,6 +9,7 @@
     plant_method: dopri5        # dopri5 (Dormand-Prince 5th order) | rk4: hoop_core.plant.PLANT_METHOD
     duration: 30.0              # s of sim time; 0 = until stopped
     command_timeout: 10.0       # s (wall), lockstep: wait for the command of a tick
+    late_command: extrapolate   # realtime, a tick whose command is late: hold | extrapolate (hoop_core.late_command)
     initial_state: ""           # NAME=VALUE overrides of the paper's initial state (SPEC section 4)
     marker_period: 0.02         # s (sim) between /hoop/markers
     # Contact loss (the model's contact force pulls, or needs more friction than this):

@@ -35,9 +35,11 @@ Clock modes (parameter `mode`):
 - realtime: a wall-clock timer paces the ticks at control_period / real_time_factor and
   publishes the state of each tick on time. The plant integrates [t_k, t_k+1] as soon as
   the command stamped t_k arrives; if it has not arrived by the next timer tick, the
-  plant integrates then with the last command held (counted: held ticks; a command that
-  comes after its tick is counted late). Tick period jitter and missed timer periods are
-  measured and reported.
+  plant integrates then with the command of the late-command rule (parameter
+  late_command, hoop_core.late_command: `extrapolate` the line through the last two
+  commands received, or `hold` the last one; counted: held ticks; a command that comes
+  after its tick is counted late, and still joins the rule's history). Tick period
+  jitter and missed timer periods are measured and reported.
 
 Before the first tick the node waits for the subscribers named in wait_for_subscribers
 (the controller, the vision node, the recorder): nothing is lost at the start. The run ends
@@ -90,6 +92,7 @@ from hoop_graph.params import (
     ParamSpec,
     arm_setup,
 )
+from hoop_graph.tick_profile import TickProfile
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -100,6 +103,7 @@ from hoop_core.arm.plant import ArmTorquePlant, JointFriction
 from hoop_core.contact_monitor import ON_CONTACT_LOSS, ContactMonitor
 from hoop_core.contact_world.plant import MujocoPlant
 from hoop_core.integrate import COMPLETED, METHODS, ButcherTableau, integration_method
+from hoop_core.late_command import LATE_POLICIES, CommandHistory, late_command
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
 from hoop_core.plant import ModelPlant, PlantStep, model_acceleration
@@ -156,6 +160,10 @@ SPECS = (
     REAL_TIME_FACTOR_SPEC,
     ParamSpec("command_timeout", Parameter.Type.DOUBLE,
               "lockstep: wall time to wait for the command of a tick", "s", 0.01, 3600.0),
+    ParamSpec("late_command", Parameter.Type.STRING,
+              "realtime: the command applied over a tick whose own has not come "
+              "(hoop_core.late_command): extrapolate the last two received, or hold the "
+              "last one", choices=LATE_POLICIES),
     INITIAL_STATE_SPEC,
     ParamSpec("marker_period", Parameter.Type.DOUBLE,
               "sim-time period of /hoop/markers (50 Hz or less)", "s", 0.02, 3600.0),
@@ -204,6 +212,7 @@ class SimSettings:
     n_ticks: int | None  # None: until stopped
     real_time_factor: float
     command_timeout: float
+    late_command: str
     marker_ticks: int
     stop_on_contact_loss: bool
     friction_coefficient: float
@@ -250,6 +259,7 @@ class SimSettings:
             n_ticks=round(duration / T) if duration > 0.0 else None,
             real_time_factor=values["real_time_factor"],
             command_timeout=values["command_timeout"],
+            late_command=values["late_command"],
             marker_ticks=max(1, round(values["marker_period"] / T)),
             stop_on_contact_loss=values["on_contact_loss"] == "stop",
             friction_coefficient=values["friction_coefficient"],
@@ -280,6 +290,7 @@ class SimNode(GraphNode):
         self.u = np.zeros(self.model.m) if s.arm is None else self.plant.applied.copy()
         self._contact = ContactMonitor(self.model, s.friction_coefficient)
         self.k = 0  # tick of the published state
+        self._out: dict[str, JointState] = {}  # the joint-state messages, reused per tick
         self.stop_reason: str | None = None
         self._pole_names = self.model.pole_names
         self._pub_wrench = (None if s.arm is None
@@ -301,10 +312,10 @@ class SimNode(GraphNode):
         self._window = (0, 0)  # (wall ns, tick) at the last diagnostics
         self._command_waits = Histogram(0, _WAIT_HISTOGRAM_NS, HISTOGRAM_BIN_NS)
         self._awaiting_since_ns = 0
-        self._latest_command_ns = -1
-        self._latest_command = self.u
+        self._commands = CommandHistory(self.u)  # realtime: the newest two, by tick
         self._next: PlantStep | None = None  # realtime: the state of tick k + 1, integrated
         self._pacing = RealtimePacing()
+        self.profile = TickProfile()
         self.start_when_subscribed(self._start)
 
     def _start_arm_plant(self, arm: SimArm) -> tuple[ArmTorquePlant, PlantStep]:
@@ -330,6 +341,7 @@ class SimNode(GraphNode):
             f"{s.mode}: {'until stopped' if s.n_ticks is None else f'{s.n_ticks} ticks'} of "
             f"{s.control_period} s"
         )
+        self.profile.start()
         self._publish_state()
         if s.mode == "lockstep":
             self._awaiting_since_ns = self.steady_ns()
@@ -346,16 +358,30 @@ class SimNode(GraphNode):
         q, nu = self.q, self.nu
         state = self.model.split(q, nu)
         rates = self.model.qdot(q, nu)
+        out = self._out
+        self.profile.lap("compute")  # the state's kinematics
+        # The controller's inputs go out first: its tick starts on them.
         if self._pub_wrench is not None:
             self._pub_wrench.publish(wrench_stamped(t_ns, self.plant.wrist_wrench))
-        self._pub_pole.publish(joint_state(t_ns, self._pole_names, state.q_p, state.qp_dot))
-        self._pub_contact.publish(joint_state(t_ns, CONTACT_COORDS, state.q_c,
-                                              rates[:len(CONTACT_COORDS)]))
-        self._pub_pose.publish(pose_stamped(t_ns, *self.model.hoop_pose_world(q)))
-        self._pub_pole_pose.publish(pose_stamped(t_ns, *self.model.pole_pose_world(q)))
+        out[POLE_JOINT_STATES] = joint_state(t_ns, self._pole_names, state.q_p, state.qp_dot,
+                                             out=out.get(POLE_JOINT_STATES))
+        self.profile.lap("build")
+        self._pub_pole.publish(out[POLE_JOINT_STATES])
+        self.profile.lap("publish")
+        out[HOOP_CONTACT_STATE_TRUTH] = joint_state(
+            t_ns, CONTACT_COORDS, state.q_c, rates[:len(CONTACT_COORDS)],
+            out=out.get(HOOP_CONTACT_STATE_TRUTH))
+        messages = [(self._pub_contact, out[HOOP_CONTACT_STATE_TRUTH]),
+                    (self._pub_pose, pose_stamped(t_ns, *self.model.hoop_pose_world(q))),
+                    (self._pub_pole_pose, pose_stamped(t_ns, *self.model.pole_pose_world(q)))]
         if self.k % self.settings.marker_ticks == 0:
-            self._pub_markers.publish(self._markers.update(q, t_ns))
-        self._pub_clock.publish(Clock(clock=stamp(t_ns)))
+            messages.append((self._pub_markers, self._markers.update(q, t_ns)))
+        messages.append((self._pub_clock, Clock(clock=stamp(t_ns))))
+        self.profile.lap("build")
+        for publisher, msg in messages:
+            publisher.publish(msg)
+        self.profile.lap("publish")
+        self.profile.end_tick()
         self._theta_dot = rates[3]
         self._theta_dot_min = min(self._theta_dot_min, rates[3])
 
@@ -436,6 +462,7 @@ class SimNode(GraphNode):
     def _on_command(self, msg: JointState) -> None:
         if self._started_ns is None or self.exit_code is not None:
             return
+        self.profile.start()
         tick_ns = self.k * self.settings.period_ns
         topic = self._command_topic
         try:
@@ -446,6 +473,7 @@ class SimNode(GraphNode):
         except MessageError as exc:
             self.drop(topic, exc)
             return
+        self.profile.lap("convert")
         if self.settings.mode == "lockstep":
             if t_ns < tick_ns:  # newer than the last command but off the tick grid
                 self.drop(topic, MessageError(
@@ -461,12 +489,12 @@ class SimNode(GraphNode):
                     self._publish_next(step)
                 self._awaiting_since_ns = self.steady_ns()
             return
-        if t_ns > self._latest_command_ns:
-            self._latest_command_ns, self._latest_command = t_ns, u
+        self._commands.add(t_ns // self.settings.period_ns, u)
         if t_ns < tick_ns:
             self._pacing.late_commands += 1  # its tick was integrated with a held command
         elif t_ns == tick_ns and self._next is None and not self._final():
             self._next = self._integrate(u)  # published at the next timer tick
+            self.profile.lap("compute")
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -480,14 +508,16 @@ class SimNode(GraphNode):
     # ---- realtime -----------------------------------------------------------------------------
     def _realtime_tick(self) -> None:
         """Publish the state of the next tick (integrated when its command came, or now
-        with the last command held)."""
+        with the late-command rule's)."""
         self._pacing.timer_fired(self.steady_ns(), self._tick_timer.timer_period_ns)
+        self.profile.start()
         if self._final():
             self._finish(COMPLETED)
             return
         if self._next is None:
             self._pacing.held(self.k)
-            self._next = self._integrate(self._latest_command)
+            self._next = self._integrate(
+                late_command(self.settings.late_command, self._commands, self.k))
             if self._next is None:
                 return
         step, self._next = self._next, None
@@ -518,6 +548,7 @@ class SimNode(GraphNode):
             values.update(command_wait_ms_p50=p50, command_wait_ms_p99=p99)
         else:
             values.update(self._pacing.values(T))
+        values.update(self.profile.values())
         if self.exit_code not in (None, 0):
             return ERROR, self.error_message, values
         if self.stop_reason is not None:

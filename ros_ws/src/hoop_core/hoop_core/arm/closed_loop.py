@@ -37,6 +37,7 @@ from hoop_core.control.controller import HoopController
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
+from hoop_core.late_command import DEFAULT_LATE_POLICY, LateCommandPlant
 from hoop_core.report.metrics import summarize
 from hoop_core.vision.sensor import CameraConfig
 
@@ -63,7 +64,9 @@ class ArmLoopRun:
     log: the arm's joints, torques and F/T readings (`ArmLog`); arm: the arm;
     scenario; saturated_steps, saturated_joint_steps (7): the shaping's saturation
     counts; saturation: its one-line report; bound_steps: its ticks with a bound active
-    per kind (`QPShapingController.bound_steps`; effort only for the unconstrained one).
+    per kind (`QPShapingController.bound_steps`; effort only for the unconstrained one);
+    late_ticks: the ticks whose torques came late (`run_arm_closed_loop`'s
+    late_command_rate).
     """
 
     run: Trajectory
@@ -74,6 +77,7 @@ class ArmLoopRun:
     saturated_joint_steps: np.ndarray
     saturation: str
     bound_steps: dict[str, int] = field(default_factory=dict)
+    late_ticks: int = 0
 
     @property
     def wall_time(self) -> float:
@@ -144,7 +148,9 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         progress: Callable[[float], None] | None = None,
                         estimator: str = "truth_samples", camera: CameraConfig | None = None,
                         seed: int = 0, handover: bool = True,
-                        shaping: str = DEFAULT_SHAPING) -> ArmLoopRun:
+                        shaping: str = DEFAULT_SHAPING,
+                        late_command_rate: float = 0.0, late_seed: int = 0,
+                        late_policy: str = DEFAULT_LATE_POLICY) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -153,10 +159,16 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
     before t = 0; without it the arm is held at u = 0 until two frames are in, which
     throws it off its orbit, docs/arm.md); shaping: the arm's torque layer
-    (`arm_mode.SHAPINGS`)."""
+    (`arm_mode.SHAPINGS`). late_command_rate > 0: the joint torques of a tick come late
+    with that probability (seeded by late_seed) and the torque plant applies
+    `hoop_core.late_command.late_command(late_policy, ...)` instead, as hoop_sim does in
+    real time (`LateCommandPlant` around the torque plant)."""
     if isinstance(scenario, str):
         scenario = ArmSetup.named(scenario, grasp, pole_mass, shaping).scenario
     plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping)
+    if late_command_rate > 0.0:
+        plant.torque_plant = LateCommandPlant(plant.torque_plant, late_command_rate, late_seed,
+                                              late_policy)
     q0, nu0 = start if start is not None else steady_orbit_state(scenario)
     timing = scenario.timing
     prior = handover_prior(q0[:5], nu0[:2]) if handover else None
@@ -176,4 +188,5 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                       saturated_steps=shaping.saturated_steps,
                       saturated_joint_steps=shaping.saturated_joint_steps.copy(),
                       saturation=shaping.saturation_report(),
-                      bound_steps=shaping.bound_steps())
+                      bound_steps=shaping.bound_steps(),
+                      late_ticks=getattr(plant.torque_plant, "late_ticks", 0))

@@ -1,0 +1,108 @@
+"""How hoop-launch schedules the graph's processes in real time, as a robot's control
+computer does (issue #16).
+
+In realtime mode the plant, the controller and the camera are the loop: they run at
+SCHED_FIFO (hoop_sim 80 above hoop_control 70 above hoop_vision_emu 60, all above every
+time-shared process), hoop_sim pinned to the last core, the controller and the camera to
+the one before (`rt_cores`), so that nothing of lower priority delays a tick; the
+recorder stays time-shared (SCHED_OTHER, niced) on any core. Two cores, not one: a tick
+costs hoop_sim and hoop_control about 2-3 ms each on this machine (docs/ros_graph.md),
+together more than the 5 ms period. The camera is in the loop too: time-shared on a
+loaded machine its frames came later than their latency, and the controller, which waits
+for its first estimate, never started (docs/ros_graph.md, "Real time"). Every SCHED_FIFO
+node blocks between ticks (hoop_sim on its wall-clock timer, the others on /clock or
+their inputs, in rcl_wait), so it uses its core only for the tick's work; Linux's
+real-time throttling (sched_rt_runtime_us, 95 % by default) bounds what a runaway one
+could take anyway.
+
+The policy is set in the child before exec (`child_setup`, a subprocess preexec_fn), so
+every thread the node creates (the DDS receive threads that deliver its commands too)
+inherits it. Where the OS refuses (no root, no CAP_SYS_NICE or rtprio limit, fewer
+cores), the child goes on with normal scheduling: the launcher compares what it asked
+with what the process got (`applied`) and logs a warning naming the node. `--no-rt` and
+`--no-pin` turn the priorities and the pinning off; lockstep runs use neither.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+
+RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60}  # SCHED_FIFO
+RT_CORES = {"hoop_sim": -1, "hoop_control": -2, "hoop_vision_emu": -2}  # of our cores
+
+
+def rt_cores() -> dict[str, int]:
+    """The core of each real-time node (RT_CORES: indices into the cores allowed to us,
+    in order); none with one core only (pinning would then share it anyway)."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        return {}
+    return {name: cpus[index] for name, index in RT_CORES.items()}
+
+
+@dataclass(frozen=True)
+class Scheduling:
+    """What a node process is given: rt_priority (SCHED_FIFO priority, 0 = SCHED_OTHER),
+    cpus (the cores it may run on, None = any) and nice (SCHED_OTHER only)."""
+
+    rt_priority: int = 0
+    cpus: frozenset[int] | None = None
+    nice: int = 0
+
+    def describe(self) -> str:
+        """`SCHED_FIFO 80 on cpus [1]` or `SCHED_OTHER nice 10`."""
+        policy = (f"SCHED_FIFO {self.rt_priority}" if self.rt_priority
+                  else f"SCHED_OTHER nice {self.nice}")
+        return policy + ("" if self.cpus is None else f" on cpus {sorted(self.cpus)}")
+
+
+def plan(name: str, nice: int, realtime: bool, rt: bool = True, pin: bool = True
+         ) -> Scheduling:
+    """The scheduling of node `name` (its SCHED_OTHER nice value `nice`): in realtime
+    mode with rt, the nodes of RT_PRIORITIES at SCHED_FIFO (nice does not apply); with
+    pin, those on their `rt_cores()`; otherwise (lockstep, the recorder, or both off)
+    time-shared at nice on any core."""
+    if not realtime or name not in RT_PRIORITIES:
+        return Scheduling(nice=nice)
+    core = rt_cores().get(name) if pin else None
+    return Scheduling(RT_PRIORITIES[name] if rt else 0,
+                      None if core is None else frozenset({core}), 0 if rt else nice)
+
+
+def child_setup(scheduling: Scheduling, warn: Callable[[str], None]) -> None:
+    """Apply `scheduling` to the calling process (in the child before exec: inherited by
+    every thread). A refusal (PermissionError, or OSError: no such core) is reported
+    through warn and the process keeps the normal scheduling."""
+    if scheduling.nice:
+        os.nice(scheduling.nice)
+    if scheduling.cpus is not None:
+        try:
+            os.sched_setaffinity(0, scheduling.cpus)
+        except OSError as error:
+            warn(f"cannot pin to cpus {sorted(scheduling.cpus)}: {error}")
+    if scheduling.rt_priority:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(scheduling.rt_priority))
+        except OSError as error:
+            warn(f"cannot run at SCHED_FIFO {scheduling.rt_priority}: {error}; normal "
+                 f"scheduling")
+
+
+def applied(pid: int, wanted: Scheduling) -> str | None:
+    """None if process pid runs as `wanted` asked (policy, priority, cores), else what it
+    got instead, as text (the launcher logs it as a warning)."""
+    try:
+        policy = os.sched_getscheduler(pid)
+        priority = os.sched_getparam(pid).sched_priority
+        cpus = os.sched_getaffinity(pid)
+    except OSError as error:  # the process is gone
+        return f"cannot read its scheduling: {error}"
+    problems = []
+    if wanted.rt_priority and (policy != os.SCHED_FIFO or priority != wanted.rt_priority):
+        problems.append(f"policy {policy} priority {priority}, not SCHED_FIFO "
+                        f"{wanted.rt_priority}")
+    if wanted.cpus is not None and cpus != set(wanted.cpus):
+        problems.append(f"cpus {sorted(cpus)}, not {sorted(wanted.cpus)}")
+    return "; ".join(problems) or None

@@ -1,0 +1,117 @@
+"""What the plant applies over a tick whose command is late (issue #16), ROS-free: the rule
+hoop_sim runs in real time and the offline loop emulates (`LateCommandPlant`).
+
+In real time the plant must integrate [t_k, t_k+1] on time whether or not the command
+stamped t_k has come. It then applies `late_command(policy, history, k)` from the last
+commands it received (`CommandHistory`, by tick; a command that comes after its tick is
+still recorded: it is the freshest knowledge of the controller's trajectory):
+
+- `hold`: the newest command received, u_a of tick k_a < k, held (a zero-order hold of
+  the command sequence, what the plant did before);
+- `extrapolate` (default): the line through the two newest commands (u_a of tick k_a,
+  u_b of tick k_b < k_a) continued to tick k,
+  u = u_a + (k - k_a) / (k_a - k_b) (u_a - u_b):
+  a first-order hold of the command sequence. Along the orbit the command is a smooth
+  function of time (the law of a smooth state), so its error is O((k - k_a)^2 T^2 u'')
+  where the hold's is O((k - k_a) T u'): one order of the period better, with no extra
+  topic and no work in the controller. With one command only it holds it.
+
+The command of each tick stays the controller's (SPEC §6: one JointState effort command
+per tick); the rule only fills a tick the controller missed, and is reported
+(held_ticks, late_commands on hoop_sim's diagnostics). docs/ros_graph.md "Real time"
+gives the measurement that chose the default.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hoop_core.model import check_vector
+
+LATE_POLICIES = ("hold", "extrapolate")
+DEFAULT_LATE_POLICY = "extrapolate"
+
+
+def check_policy(policy: str) -> str:
+    """policy if it is one of LATE_POLICIES; ValueError naming them otherwise."""
+    if policy not in LATE_POLICIES:
+        raise ValueError(f"late-command policy {policy!r}: expected one of {LATE_POLICIES}")
+    return policy
+
+
+class CommandHistory:
+    """The two newest commands received, by tick (older or repeated ticks are ignored)."""
+
+    def __init__(self, initial: np.ndarray) -> None:
+        """initial: the command held before any is received (tick -1)."""
+        self.newest: tuple[int, np.ndarray] = (-1, np.array(initial, dtype=float))
+        self.before: tuple[int, np.ndarray] | None = None
+
+    def add(self, k: int, u: np.ndarray) -> None:
+        """The command u received for tick k."""
+        if k <= self.newest[0]:
+            return
+        if self.newest[0] >= 0:
+            self.before = self.newest
+        self.newest = (k, np.array(u, dtype=float))
+
+
+def late_command(policy: str, history: CommandHistory, k: int) -> np.ndarray:
+    """The command applied over tick k, whose own command has not come (module docstring);
+    a new array. ValueError if policy is unknown or the history already holds tick k."""
+    check_policy(policy)
+    k_a, u_a = history.newest
+    if k_a >= k:
+        raise ValueError(f"tick {k}'s command is in the history (newest tick {k_a}): not late")
+    if policy == "hold" or history.before is None:
+        return u_a.copy()
+    k_b, u_b = history.before
+    return u_a + (k - k_a) / (k_a - k_b) * (u_a - u_b)
+
+
+class LateCommandPlant:
+    """A plant (anything with reset(q, nu) and advance(u, duration), e.g.
+    `hoop_core.plant.ModelPlant` or TALOS's `ArmTorquePlant`) whose commands come late
+    with probability `rate` per tick, independently (numpy default_rng(seed), restarted
+    at each reset): a late tick applies `late_command(policy, ...)` instead of its u,
+    which is recorded in the history afterwards (it came after its tick), as hoop_sim
+    does in real time. Every other attribute is the wrapped plant's. `late_ticks` counts
+    the late ticks since the reset, `advances` the ticks."""
+
+    def __init__(self, plant: Any, rate: float, seed: int = 0,
+                 policy: str = DEFAULT_LATE_POLICY) -> None:
+        if not 0.0 <= rate <= 1.0:
+            raise ValueError(f"late-command rate must be in [0, 1], got {rate}")
+        self.plant, self.rate, self.seed, self.policy = plant, rate, seed, check_policy(policy)
+        self._start()
+
+    def _start(self) -> None:
+        self._rng = np.random.default_rng(self.seed)
+        self._history: CommandHistory | None = None
+        self.late_ticks = 0
+        self.advances = 0
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.plant, name)
+
+    def reset(self, *args: Any, **kwargs: Any) -> Any:
+        """Reset the wrapped plant and the late ticks' draw."""
+        self._start()
+        return self.plant.reset(*args, **kwargs)
+
+    def advance(self, u: np.ndarray, duration: float) -> Any:
+        """Advance the wrapped plant over one tick with u, or the late-command rule."""
+        u = np.asarray(u, dtype=float)
+        if self._history is None:  # before the first command: the plant held nothing
+            applied = getattr(self.plant, "applied", None)
+            self._history = CommandHistory(np.zeros_like(u) if applied is None else applied)
+        k = self.advances
+        self.advances += 1
+        applied = u
+        if self._rng.random() < self.rate:
+            self.late_ticks += 1
+            applied = late_command(self.policy, self._history, k)
+        self._history.add(k, check_vector(u, u.size, "u"))
+        return self.plant.advance(applied, duration)
