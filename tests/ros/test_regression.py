@@ -145,7 +145,7 @@ def test_configurations_it_cannot_replay(arm_run, camera_run, tmp_path, capsys):
     realtime.mkdir()
     params = yaml.safe_load((camera_run.out / "params.yaml").read_text())
     for node in ("hoop_sim", "hoop_control"):
-        params[node]["ros__parameters"]["mode"] = "realtime"
+        params[f"/**/{node}"]["ros__parameters"]["mode"] = "realtime"
     (realtime / "params.yaml").write_text(yaml.safe_dump(params))
     (realtime / "bag").symlink_to(camera_run.bag)
     assert regression.main([str(realtime)]) == 2
