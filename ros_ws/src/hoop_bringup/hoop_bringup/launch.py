@@ -5,7 +5,7 @@ recorder) as separate processes, show its progress, stop it, and summarize the r
                 [--arm-scenario NAME] [--physics model|mujoco]
                 [--estimator camera|truth_samples]
                 [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
-                [--real-time-factor X] [--quiet]
+                [--real-time-factor X] [--foxglove [PORT]] [--foxglove-host HOST] [--quiet]
 
 Parameters: the nodes' config files (hoop_control/config/graph.yaml for the whole graph,
 then each package's config/default.yaml), then --config FILE (a ROS params file: a `/**`
@@ -28,6 +28,11 @@ The run ends when hoop_sim ends (duration reached, plant or controller stop; exi
 Ctrl-C (exit 130) or when a node dies (exit 1, naming it). Stopping is ordered: hoop_sim,
 then, once the recorder has taken everything, the other nodes, then the recorder (SIGINT,
 then SIGTERM, then SIGKILL after a grace period each). Exit 2: bad options or parameters.
+
+--foxglove [PORT]: also run the Foxglove bridge (hoop_bringup.foxglove_bridge, a process
+of its own at the recorder's low priority), serving the graph's topics live on
+ws://127.0.0.1:PORT (default 8765; 0: a free port, printed in logs/hoop_foxglove.log);
+--foxglove-host HOST: listen on HOST instead (0.0.0.0: every interface).
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ from typing import Any
 
 import yaml
 
-from hoop_bringup import dds
+from hoop_bringup import dds, foxglove_bridge
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.reader import bag_info
 from hoop_bringup.bag.recover import recover
@@ -114,10 +119,12 @@ class NodeProcess:
     specs: tuple[ParamSpec, ...] = ()
     settings: type | None = None  # with a from_params(values) classmethod
     nice: int = 0
+    parameters: tuple[str, ...] = ()  # without a package: the parameters it declares
 
 
 GRAPH = (
-    NodeProcess(RECORDER, "hoop_bringup.recorder", None, nice=RECORDER_NICE),
+    NodeProcess(RECORDER, "hoop_bringup.recorder", None, nice=RECORDER_NICE,
+                parameters=RECORDER_PARAMETERS),
     NodeProcess("hoop_vision_emu", "hoop_vision_emu.vision_node", "hoop_vision_emu",
                 vision_node.SPECS, vision_node.VisionSettings),
     NodeProcess("hoop_control", "hoop_control.control_node", "hoop_control",
@@ -126,6 +133,13 @@ GRAPH = (
                 sim_node.SimSettings),
 )
 SIM, CONTROL, VISION = "hoop_sim", "hoop_control", "hoop_vision_emu"
+FOXGLOVE = NodeProcess(foxglove_bridge.NODE_NAME, "hoop_bringup.foxglove_bridge", None,
+                       nice=RECORDER_NICE, parameters=foxglove_bridge.PARAMETERS)
+
+
+def graph_nodes(foxglove: bool = False) -> tuple[NodeProcess, ...]:
+    """The node processes of a run: GRAPH, and the Foxglove bridge if asked for."""
+    return (*GRAPH, FOXGLOVE) if foxglove else GRAPH
 
 
 class LaunchError(Exception):
@@ -163,12 +177,13 @@ def read_params_file(path: Path) -> dict[str, dict[str, Any]]:
     return blocks
 
 
-def merged_parameters(config: Path | None) -> dict[str, dict[str, Any]]:
+def merged_parameters(config: Path | None,
+                      nodes: Sequence[NodeProcess] = GRAPH) -> dict[str, dict[str, Any]]:
     """Every node's parameters: graph.yaml (all nodes), each package's default.yaml (its
     node), then the --config file (its `/**` block for all, named blocks for each)."""
     graph = read_params_file(config_file(*GRAPH_CONFIG)).get(ALL_NODES, {})
     params = {}
-    for node in GRAPH:
+    for node in nodes:
         params[node.name] = dict(graph)
         if node.package is not None:
             for block in read_params_file(config_file(node.package)).values():
@@ -179,7 +194,7 @@ def merged_parameters(config: Path | None) -> dict[str, dict[str, Any]]:
         if unknown:
             raise LaunchError(f"{config}: unknown node block(s) {unknown}; nodes: "
                               f"{sorted(params)}")
-        for node in GRAPH:
+        for node in nodes:
             params[node.name].update(blocks.get(ALL_NODES, {}))
             params[node.name].update(blocks.get(node.name, {}))
     return params
@@ -220,20 +235,24 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
     if args.estimator is not None:
         params[CONTROL]["estimator"] = args.estimator
     params[RECORDER]["output"] = str(bag_dir)
+    if FOXGLOVE.name in params:
+        params[FOXGLOVE.name]["port"] = args.foxglove
+        params[FOXGLOVE.name]["host"] = args.foxglove_host
 
 
-def check_parameters(params: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def check_parameters(params: dict[str, dict[str, Any]],
+                     nodes: Sequence[NodeProcess] = GRAPH) -> dict[str, Any]:
     """Check every node's parameters as the node will (ROS-free) and keep only those it
     declares; returns the settings of hoop_sim and hoop_control; raises LaunchError
     naming the node and the parameter."""
     graph_names = set(read_params_file(config_file(*GRAPH_CONFIG)).get(ALL_NODES, {}))
     settings = {}
     shared: dict[str, dict[str, Any]] = {}
-    for node in GRAPH:
+    for node in nodes:
         values = params[node.name]
         specs = (*COMMON_SPECS, *node.specs) if node.package is not None else ()
         known = ({"use_sim_time"} | {s.name for s in specs} if node.package is not None
-                 else set(RECORDER_PARAMETERS))
+                 else set(node.parameters))
         unknown = sorted(set(values) - known - graph_names)
         if unknown:
             raise LaunchError(f"{node.name}: unknown parameter(s) {unknown}; known: "
@@ -406,6 +425,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, help="run folder (default runs/<date>-<time>-<mode>)")
     parser.add_argument("--real-time-factor", type=float,
                         help="realtime mode: sim time per wall time")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=foxglove_bridge.DEFAULT_PORT,
+                        metavar="PORT",
+                        help="serve the topics live to Foxglove on ws://HOST:PORT "
+                             f"(default port {foxglove_bridge.DEFAULT_PORT})")
+    parser.add_argument("--foxglove-host", default=foxglove_bridge.DEFAULT_HOST,
+                        help="--foxglove: the address to listen on (default "
+                             f"{foxglove_bridge.DEFAULT_HOST}, this machine only)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
@@ -427,12 +453,13 @@ class Launch:
         self.args = args
         self.log = (lambda *_: None) if args.quiet else (
             lambda msg: print(f"[{PROG}] {msg}", file=sys.stderr, flush=True))
-        params = merged_parameters(args.config)
+        self.nodes = graph_nodes(args.foxglove is not None)
+        params = merged_parameters(args.config, self.nodes)
         mode = args.mode or params[SIM].get("mode", "lockstep")
         self.out = args.out or default_out(mode)
         self.bag_dir = (self.out / "bag").resolve()
         apply_options(params, args, self.bag_dir)
-        self.settings = check_parameters(params)
+        self.settings = check_parameters(params, self.nodes)
         self.params = params
         self.children: dict[str, Child] = {}
         self.failure = ""  # why the run failed, one line
@@ -461,8 +488,12 @@ class Launch:
         code = EXIT_OK
         monitor = None
         try:
-            for node in GRAPH:  # before any thread of ours: see _child_setup
+            for node in self.nodes:  # before any thread of ours: see _child_setup
                 self.children[node.name] = Child(node, params_file, log_dir, env)
+            if FOXGLOVE.name in self.children:
+                self.log(f"Foxglove: ws://{self.args.foxglove_host}:{self.args.foxglove}"
+                         if self.args.foxglove else
+                         f"Foxglove: see {self.children[FOXGLOVE.name].log_path}")
             monitor = Monitor()
             code = self._watch(monitor)
         except KeyboardInterrupt:

@@ -32,7 +32,7 @@ import signal
 import struct
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -97,6 +97,23 @@ def stamp_ns_of(type_name: str, data: bytes) -> int | None:
     return max(0, sec * 1_000_000_000 + nanosec)
 
 
+def drain(subscription: Subscription,
+          limit: int = _DRAIN_LIMIT) -> Iterator[tuple[bytes, dict[str, Any]]]:
+    """The messages queued on a raw subscription, (CDR bytes, message info), at most
+    `limit` (then the executor gives the other topics their turn).
+
+    The rclpy executor costs ~0.25 ms per callback (3-4k messages/s on this machine,
+    less than the SPEC §6 traffic); taking the queued messages in the callback, as the
+    executor itself does (Subscription.handle.take_message), handles >20k messages/s.
+    """
+    with subscription.handle:
+        for _ in range(limit):
+            taken = subscription.handle.take_message(subscription.msg_type, True)
+            if taken is None:
+                return
+            yield taken
+
+
 class Recorder(Node):
     """Records the configured topics into a BagWriter until close()."""
 
@@ -125,20 +142,11 @@ class Recorder(Node):
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.writer.bag_dir}")
 
     def _on_ready(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
-        """Subscription callback: record the message, then the ones queued behind it.
-
-        The rclpy executor costs ~0.25 ms per callback (3-4k messages/s on this machine,
-        less than the SPEC §6 traffic); taking the queued messages here, as the executor
-        itself does (Subscription.handle.take_message), records >20k messages/s.
-        """
+        """Subscription callback: record the message, then the ones queued behind it
+        (drain)."""
         self._record(topic, data, info)
-        subscription = self._subscriptions_by_topic[topic]
-        with subscription.handle:
-            for _ in range(_DRAIN_LIMIT):
-                taken = subscription.handle.take_message(subscription.msg_type, True)
-                if taken is None:
-                    break
-                self._record(topic, *taken)
+        for taken in drain(self._subscriptions_by_topic[topic]):
+            self._record(topic, *taken)
 
     def _record(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         type_name = self.topics[topic]

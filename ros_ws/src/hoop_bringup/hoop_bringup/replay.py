@@ -2,6 +2,7 @@
 
     hoop-replay BAG [--rate X | --fast] [--topics T ...] [--start S] [--stop S]
                 [--loop [N]] [--wait-for T ...] [--domain-id N]
+                [--foxglove [PORT]] [--foxglove-host HOST]
 
 The messages go out as stored (CDR bytes), with the graph QoS (reliable, volatile, keep
 last 1000), in the order of their sim time: the header stamp (a MarkerArray: its first
@@ -14,6 +15,11 @@ more than 1000 messages of a topic behind loses the oldest, as from any graph
 publisher). --start/--stop: offsets [s] from the bag's start; --loop: again from the
 start, N passes (forever without N; sim time jumps back at each pass).
 --wait-for: before publishing, wait until each of these topics has a subscriber.
+--foxglove [PORT]: also run the Foxglove bridge (hoop_bringup.foxglove_bridge, its own
+process, on sim time) serving the replayed topics on ws://127.0.0.1:PORT (default 8765;
+0: a free port; the address is printed first), --foxglove-host to listen elsewhere. The
+bridge subscribes to a topic only while a Foxglove client shows it, so `--wait-for
+/hoop/markers` starts the replay when a client's 3D panel is open.
 
 Exit status: 0 when done (130 on Ctrl-C), 2 on a usage error or a missing, unreadable
 or corrupt bag.
@@ -23,6 +29,9 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import os
+import signal
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -36,6 +45,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from hoop_bringup import foxglove_bridge
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.reader import RawMessage, bag_info, iter_raw
 from hoop_bringup.bag.typesupport import message_class
@@ -44,6 +54,7 @@ from hoop_control.msg_conv import CLOCK, GRAPH_QOS, NS_PER_S, stamp, stamp_ns
 PROG = "hoop-replay"
 EXIT_OK, EXIT_USAGE, EXIT_INTERRUPTED = 0, 2, 130
 WAIT_TIMEOUT_S = 30.0
+BRIDGE_STOP_TIMEOUT_S = 10.0
 ACK_TIMEOUT_S = 5.0  # at the end, for the subscribers to take the last messages
 
 
@@ -149,7 +160,48 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--wait-for", nargs="+", default=[], metavar="TOPIC",
                         help="wait for a subscriber on these topics before starting")
     parser.add_argument("--domain-id", type=int, help="DDS domain (default: ROS_DOMAIN_ID)")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=foxglove_bridge.DEFAULT_PORT,
+                        metavar="PORT", help="serve the replay live to Foxglove on "
+                        f"ws://HOST:PORT (default port {foxglove_bridge.DEFAULT_PORT})")
+    parser.add_argument("--foxglove-host", default=foxglove_bridge.DEFAULT_HOST,
+                        help="--foxglove: the address to listen on (default "
+                             f"{foxglove_bridge.DEFAULT_HOST}, this machine only)")
     return parser
+
+
+def start_bridge(bag: str, topics: Sequence[str] | None, port: int, host: str,
+                 domain_id: int | None) -> subprocess.Popen:
+    """The Foxglove bridge process serving the replayed topics (and /clock) on sim time;
+    returns once it listens (its address printed on our stdout); raises BagError if it
+    fails to start."""
+    types = {t["name"]: t["type"] for t in bag_info(bag)["topics"]}
+    served = {name: types[name] for name in (topics or types) if name in types}
+    served.setdefault(CLOCK, "rosgraph_msgs/msg/Clock")
+    entries = ", ".join(f"'{name}:{type_name}'" for name, type_name in served.items())
+    env = dict(os.environ)
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hoop_bringup.foxglove_bridge", "--ros-args",
+         "-p", f"port:={port}", "-p", f"host:={host}", "-p", "use_sim_time:=true",
+         "-p", f"topics:=[{entries}]"],
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True, env=env)
+    for line in proc.stdout:  # its one stdout line, the address (or EOF if it fails)
+        if line.startswith("foxglove: "):
+            print(line.rstrip(), flush=True)
+            return proc
+    raise BagError(f"the Foxglove bridge did not start (exit status {stop_bridge(proc)})")
+
+
+def stop_bridge(proc: subprocess.Popen) -> int:
+    """SIGINT (it forwards what has arrived, then ends), SIGKILL after a timeout."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(BRIDGE_STOP_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -162,9 +214,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     options = ReplayOptions(rate=None if args.fast else args.rate,
                             topics=None if args.topics is None else tuple(args.topics),
                             start=args.start, stop=args.stop, loops=args.loop or None)
+    bridge = None
     rclpy.init(domain_id=args.domain_id, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("hoop_replay")
     try:
+        if args.foxglove is not None:
+            bridge = start_bridge(args.bag, options.topics, args.foxglove, args.foxglove_host,
+                                  args.domain_id)
         wait_for_subscribers(node, args.wait_for, WAIT_TIMEOUT_S)
         sent, publishing = replay(args.bag, node, options)
     except BagError as exc:
@@ -173,6 +229,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
     finally:
+        if bridge is not None:
+            stop_bridge(bridge)
         node.destroy_node()
         rclpy.try_shutdown()
     print(f"replayed {sent} messages in {publishing:.3f} s")

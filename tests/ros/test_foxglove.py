@@ -1,0 +1,205 @@
+"""The Foxglove bridge (hoop_bringup.foxglove_bridge) seen by a real WebSocket client that
+speaks the Foxglove protocol (subprotocol foxglove.sdk.v1): on a running lockstep graph
+(hoop-launch --foxglove) and on a replay of its bag (hoop-replay --foxglove).
+
+The client reads the serverInfo and the advertised channels (ros2msg schemas, cdr), then
+subscribes to /hoop/markers and /pole/joint_states; the binary message-data frames
+(opcode 1, uint32 subscription id, uint64 log time, payload) are decoded with
+rclpy.serialization and compared with the bag the recorder wrote, byte for byte. The
+graph's hoop_sim waits (its start-up handshake) for the bridge's subscriptions, which
+the bridge creates only when the client subscribes: the run starts once the client
+listens, so it sees the whole run.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import struct
+import subprocess
+import sys
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from hoop_bringup.bag.msgdefs import message_definition
+from hoop_bringup.bag.reader import iter_raw
+from hoop_bringup.graph import TOPICS
+from hoop_control.msg_conv import HOOP_MARKERS, POLE_JOINT_STATES, stamp_ns
+from hoop_control.testing import fresh_domain_id, graph_env
+
+DURATION = 3.0
+SUBSCRIBED = (HOOP_MARKERS, POLE_JOINT_STATES)
+TYPES = {HOOP_MARKERS: MarkerArray, POLE_JOINT_STATES: JointState}
+SUBPROTOCOL = "foxglove.sdk.v1"
+CONNECT_TIMEOUT_S = 120.0  # generous: the machine may be loaded
+RECEIVE_TIMEOUT_S = 120.0
+MESSAGE_DATA, TIME = 1, 2
+# hoop_sim's handshake (config/default.yaml) with one more subscriber on the two topics
+# the client shows: the bridge's.
+SIM_HANDSHAKE = ("/pole/joint_states:3 /hoop/contact_state_truth:2 /hoop/pose_truth:2 "
+                 "/pole/pose_truth:2 /hoop/markers:2 /clock:4")
+URL = re.compile(r"foxglove: (ws://\S+)")
+pytestmark = pytest.mark.slow
+
+
+@dataclass
+class Session:
+    """What a Foxglove client saw: serverInfo, advertised channels by topic, the message
+    data frames per topic as (log time [ns], payload) and the broadcast times [ns]."""
+
+    info: dict
+    channels: dict[str, dict]
+    messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
+    times: list[int] = field(default_factory=list)
+
+
+def watch(url: str, topics: Iterable[str]) -> Session:
+    """Connect to `url`, read serverInfo and advertise, subscribe to `topics`, then take
+    every frame until the server closes the connection (the bridge stops)."""
+    with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=CONNECT_TIMEOUT_S,
+                 max_size=None) as ws:
+        assert ws.subprotocol == SUBPROTOCOL
+        info = json.loads(ws.recv(timeout=RECEIVE_TIMEOUT_S))
+        advertise = json.loads(ws.recv(timeout=RECEIVE_TIMEOUT_S))
+        assert advertise["op"] == "advertise", advertise
+        session = Session(info, {c["topic"]: c for c in advertise["channels"]})
+        topics = list(topics)
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": i, "channelId": session.channels[t]["id"]} for i, t in enumerate(topics)]}))
+        session.messages = {t: [] for t in topics}
+        try:
+            while True:
+                frame = ws.recv(timeout=RECEIVE_TIMEOUT_S)
+                if isinstance(frame, str):
+                    continue  # status and other JSON operations
+                if frame[0] == MESSAGE_DATA:
+                    subscription, log_time = struct.unpack_from("<IQ", frame, 1)
+                    session.messages[topics[subscription]].append((log_time, frame[13:]))
+                elif frame[0] == TIME:
+                    session.times.append(struct.unpack_from("<Q", frame, 1)[0])
+        except ConnectionClosed:
+            pass
+    return session
+
+
+def wait_for_url(read_text, timeout: float = CONNECT_TIMEOUT_S) -> str:
+    """The bridge's address, from the text that read_text() returns once it appears."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        match = URL.search(read_text())
+        if match:
+            return match.group(1)
+        time.sleep(0.1)
+    raise AssertionError("the Foxglove bridge did not print its address")
+
+
+def bag_messages(bag: Path, topic: str) -> dict[int, bytes]:
+    """The recorded payloads of a topic by sim time (header stamp; a MarkerArray: its
+    first marker's), deserialized here, not by the bridge."""
+    by_stamp = {}
+    for raw in iter_raw(bag, [topic]):
+        msg = deserialize_message(raw.data, TYPES[topic])
+        header = msg.markers[0].header if topic == HOOP_MARKERS else msg.header
+        by_stamp[stamp_ns(header.stamp)] = raw.data
+    return by_stamp
+
+
+def check_stream(session: Session, bag: Path) -> dict[str, int]:
+    """Every frame: the right type, its log time its stamp, its payload the recorded one
+    of that stamp; stamps increasing; at least 90 % of the bag delivered (best effort).
+    Returns the counts received per topic."""
+    assert session.info["op"] == "serverInfo"
+    assert "time" in session.info["capabilities"]
+    assert set(session.channels) == set(TOPICS)
+    for topic, channel in session.channels.items():
+        assert channel["encoding"] == "cdr", topic
+        assert channel["schemaEncoding"] == "ros2msg", topic
+        assert channel["schemaName"] == TOPICS[topic], topic
+        assert channel["schema"] == message_definition(TOPICS[topic]), topic
+    counts = {}
+    for topic, frames in session.messages.items():
+        recorded = bag_messages(bag, topic)
+        stamps = []
+        for log_time, payload in frames:
+            msg = deserialize_message(payload, TYPES[topic])
+            if topic == HOOP_MARKERS:
+                assert {m.header.frame_id for m in msg.markers} == {"world"}
+                assert msg.markers[0].type == Marker.CYLINDER  # the pole first
+                header = msg.markers[0].header
+            else:
+                assert msg.name and len(msg.position) == len(msg.name)
+                header = msg.header
+            assert stamp_ns(header.stamp) == log_time, topic
+            assert recorded.get(log_time) == payload, (topic, log_time)
+            stamps.append(log_time)
+        assert stamps == sorted(set(stamps)), topic
+        assert len(frames) >= 0.9 * len(recorded) > 0, (topic, len(frames), len(recorded))
+        counts[topic] = len(frames)
+    assert session.times and session.times == sorted(session.times)
+    return counts
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory, launch_command, config_file):
+    """A 3 s lockstep run with --foxglove 0, watched by a client from its first tick:
+    (session, run folder)."""
+    base = tmp_path_factory.mktemp("foxglove")
+    config = config_file(base / "handshake.yaml",
+                         {"hoop_sim": {"wait_for_subscribers": SIM_HANDSHAKE}})
+    out = base / "run"
+    proc = subprocess.Popen(
+        launch_command(out, "--duration", str(DURATION), "--mode", "lockstep", "--estimator",
+                       "truth_samples", "--config", str(config), "--foxglove", "0"),
+        env=graph_env(fresh_domain_id()), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True)
+    try:
+        log = out / "logs" / "hoop_foxglove.log"
+        url = wait_for_url(lambda: log.read_text() if log.exists() else "")
+        assert url.startswith("ws://127.0.0.1:")  # localhost unless told otherwise
+        session = watch(url, SUBSCRIBED)
+        stdout, stderr = proc.communicate(timeout=CONNECT_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, stdout + stderr
+    return session, out
+
+
+def test_live_graph_served_to_a_foxglove_client(live):
+    session, out = live
+    counts = check_stream(session, out / "bag")
+    # The client saw the run from its start: the first tick's joint state and markers.
+    assert min(t for t, _ in session.messages[POLE_JOINT_STATES]) == 0
+    assert counts[POLE_JOINT_STATES] > counts[HOOP_MARKERS] > 0
+    assert max(session.times) >= round(0.9 * DURATION * 1e9)
+
+
+def test_replay_served_to_a_foxglove_client(live):
+    """hoop-replay --foxglove on the live run's bag, started when the client subscribes
+    (--wait-for: the bridge subscribes then)."""
+    _, out = live
+    domain = fresh_domain_id()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hoop_bringup.replay", str(out / "bag"), "--rate", "2",
+         "--foxglove", "0", "--wait-for", *SUBSCRIBED, "--domain-id", str(domain)],
+        env=graph_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        session = watch(wait_for_url(lambda: first), SUBSCRIBED)
+        stdout, stderr = proc.communicate(timeout=CONNECT_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, stdout + stderr
+    check_stream(session, out / "bag")
