@@ -1,5 +1,6 @@
 """The Foxglove bridge (hoop_bringup.foxglove_bridge) seen by a real WebSocket client that
-speaks the Foxglove protocol (subprotocol foxglove.sdk.v1): on a running lockstep graph
+speaks the Foxglove protocol (hoop_bringup.foxglove_client, subprotocol foxglove.sdk.v1:
+websockets, not the SDK): on a running lockstep graph
 (hoop-launch --foxglove) and on a replay of its bag (hoop-replay --foxglove).
 
 The client reads the serverInfo and the advertised channels (ros2msg schemas, cdr), then
@@ -13,25 +14,20 @@ listens, so it sees the whole run.
 
 from __future__ import annotations
 
-import json
 import re
-import struct
 import subprocess
 import sys
 import time
-from collections.abc import Iterable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
-from websockets.exceptions import ConnectionClosed
-from websockets.sync.client import connect
 
 from hoop_bringup.bag.msgdefs import message_definition
 from hoop_bringup.bag.reader import iter_raw
+from hoop_bringup.foxglove_client import Session, watch
 from hoop_bringup.graph import TOPICS
 from hoop_control.msg_conv import HOOP_MARKERS, POLE_JOINT_STATES, stamp_ns
 from hoop_control.testing import fresh_domain_id, graph_env
@@ -39,56 +35,13 @@ from hoop_control.testing import fresh_domain_id, graph_env
 DURATION = 3.0
 SUBSCRIBED = (HOOP_MARKERS, POLE_JOINT_STATES)
 TYPES = {HOOP_MARKERS: MarkerArray, POLE_JOINT_STATES: JointState}
-SUBPROTOCOL = "foxglove.sdk.v1"
 CONNECT_TIMEOUT_S = 120.0  # generous: the machine may be loaded
-RECEIVE_TIMEOUT_S = 120.0
-MESSAGE_DATA, TIME = 1, 2
 # hoop_sim's handshake (config/default.yaml) with one more subscriber on the two topics
 # the client shows: the bridge's.
 SIM_HANDSHAKE = ("/pole/joint_states:3 /hoop/contact_state_truth:2 /hoop/pose_truth:2 "
                  "/pole/pose_truth:2 /hoop/markers:2 /clock:4")
 URL = re.compile(r"foxglove: (ws://\S+)")
 pytestmark = pytest.mark.slow
-
-
-@dataclass
-class Session:
-    """What a Foxglove client saw: serverInfo, advertised channels by topic, the message
-    data frames per topic as (log time [ns], payload) and the broadcast times [ns]."""
-
-    info: dict
-    channels: dict[str, dict]
-    messages: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
-    times: list[int] = field(default_factory=list)
-
-
-def watch(url: str, topics: Iterable[str]) -> Session:
-    """Connect to `url`, read serverInfo and advertise, subscribe to `topics`, then take
-    every frame until the server closes the connection (the bridge stops)."""
-    with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=CONNECT_TIMEOUT_S,
-                 max_size=None) as ws:
-        assert ws.subprotocol == SUBPROTOCOL
-        info = json.loads(ws.recv(timeout=RECEIVE_TIMEOUT_S))
-        advertise = json.loads(ws.recv(timeout=RECEIVE_TIMEOUT_S))
-        assert advertise["op"] == "advertise", advertise
-        session = Session(info, {c["topic"]: c for c in advertise["channels"]})
-        topics = list(topics)
-        ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-            {"id": i, "channelId": session.channels[t]["id"]} for i, t in enumerate(topics)]}))
-        session.messages = {t: [] for t in topics}
-        try:
-            while True:
-                frame = ws.recv(timeout=RECEIVE_TIMEOUT_S)
-                if isinstance(frame, str):
-                    continue  # status and other JSON operations
-                if frame[0] == MESSAGE_DATA:
-                    subscription, log_time = struct.unpack_from("<IQ", frame, 1)
-                    session.messages[topics[subscription]].append((log_time, frame[13:]))
-                elif frame[0] == TIME:
-                    session.times.append(struct.unpack_from("<Q", frame, 1)[0])
-        except ConnectionClosed:
-            pass
-    return session
 
 
 def wait_for_url(read_text, timeout: float = CONNECT_TIMEOUT_S) -> str:

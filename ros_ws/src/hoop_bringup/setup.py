@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "mcap>=1.6", "PyYAML"],
+    install_requires=["setuptools", "mcap>=1.6", "PyYAML", "foxglove-sdk", "websockets"],
     zip_safe=True,
     maintainer="Hoop team",
     maintainer_email="dev@hoop-robotics.org",

@@ -4,7 +4,9 @@ Pole: a CYLINDER at the pole pose (l_p long, radius r_p); hoop: a LINE_STRIP rin
 radius l_h in the hoop's plane, its points fixed in the hoop frame and the marker at the
 hoop pose (width 2 r_h); contact point: a SPHERE. On TALOS's arm (the coupled model of
 hoop_core.arm.plant.ArmCarrier) also the arm: a LINE_STRIP from the base (base_link's
-origin) through the 7 joint origins to the grasp point, and a SPHERE_LIST at the joints.
+origin) through the 7 joint origins to the grasp point, a SPHERE_LIST at the joints, and
+its links as CUBE markers (ids ARM_LINKS_ID on: the boxes bounding their collision
+geometry, hoop_core.arm.geometry, at the forward kinematics' placements).
 The markers are built once and only their stamps and poses / points change (message
 construction dominates the cost in Python).
 """
@@ -19,12 +21,14 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hoop_control.msg_conv import WORLD_FRAME, fill_pose, stamp
+from hoop_core.arm.geometry import arm_link_boxes, box_placements
 from hoop_core.arm.plant import ArmCarrier
 from hoop_core.kinematics import contact_frame
 from hoop_core.model import HoopPoleModel
 
 NAMESPACE = "hoop"
-POLE_ID, HOOP_ID, CONTACT_ID, ARM_ID, ARM_JOINTS_ID = range(5)
+POLE_ID, HOOP_ID, CONTACT_ID, ARM_ID, ARM_JOINTS_ID, ARM_LINKS_ID = range(6)
+ARM_LINK_RGBA = (0.55, 0.6, 0.75, 0.85)
 ARM_LINK_WIDTH = 0.03  # m
 ARM_JOINT_DIAMETER = 0.05  # m
 RING_POINTS = 48
@@ -69,7 +73,12 @@ class SceneMarkers:
             self._joints.points = self._links.points[1:-1]
             for marker in (self._links, self._joints):
                 fill_pose(marker.pose, _IDENTITY, np.zeros(3))
-            self.array.markers += [self._links, self._joints]
+            self._boxes = arm_link_boxes()
+            self._box_markers = [_marker(ARM_LINKS_ID + i, Marker.CUBE, ARM_LINK_RGBA)
+                                 for i in range(len(self._boxes))]
+            for marker, box in zip(self._box_markers, self._boxes, strict=True):
+                marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in box.size)
+            self.array.markers += [self._links, self._joints, *self._box_markers]
 
     def update(self, q: np.ndarray, time_ns: int) -> MarkerArray:
         """The markers of the state q (SPEC §1 order) at sim time time_ns [ns]."""
@@ -87,6 +96,9 @@ class SceneMarkers:
             origins = [base, *(data.oMi[j].translation for j in self._arm_joints), grasp]
             for point, origin in zip(self._links.points, origins, strict=True):
                 point.x, point.y, point.z = (float(v) for v in origin)
+            placements = box_placements(self._boxes, model.pin_model, data)
+            for marker, placement in zip(self._box_markers, placements, strict=True):
+                fill_pose(marker.pose, placement.rotation, placement.translation)
         time = stamp(time_ns)
         for marker in self.array.markers:
             marker.header.stamp = time
