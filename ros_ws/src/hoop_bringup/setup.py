@@ -19,6 +19,7 @@ setup(
     entry_points={
         "console_scripts": [
             "hoop_recorder = hoop_bringup.recorder:main",
+            "hoop_foxglove = hoop_bringup.foxglove_bridge:main",
             "hoop-bag = hoop_bringup.bag.cli:main",
             "hoop-launch = hoop_bringup.launch:main",
             "hoop-report = hoop_bringup.report:main",

@@ -453,6 +453,8 @@ class Launch:
         self.args = args
         self.log = (lambda *_: None) if args.quiet else (
             lambda msg: print(f"[{PROG}] {msg}", file=sys.stderr, flush=True))
+        if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+            raise LaunchError(f"--foxglove: port must lie in [0, 65535], got {args.foxglove}")
         self.nodes = graph_nodes(args.foxglove is not None)
         params = merged_parameters(args.config, self.nodes)
         mode = args.mode or params[SIM].get("mode", "lockstep")

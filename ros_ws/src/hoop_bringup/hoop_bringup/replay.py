@@ -211,6 +211,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.rate <= 0 or args.loop < 0 or args.start < 0 or (
             args.stop is not None and args.stop < args.start):
         parser.error("--rate must be > 0, --loop >= 0 and 0 <= --start <= --stop")
+    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+        parser.error(f"--foxglove: port must lie in [0, 65535], got {args.foxglove}")
     options = ReplayOptions(rate=None if args.fast else args.rate,
                             topics=None if args.topics is None else tuple(args.topics),
                             start=args.start, stop=args.stop, loops=args.loop or None)
