@@ -6,10 +6,13 @@ websockets, not the SDK): on a running lockstep graph
 The client reads the serverInfo and the advertised channels (ros2msg schemas, cdr), then
 subscribes to /hoop/markers and /pole/joint_states; the binary message-data frames
 (opcode 1, uint32 subscription id, uint64 log time, payload) are decoded with
-rclpy.serialization and compared with the bag the recorder wrote, byte for byte. The
-graph's hoop_sim waits (its start-up handshake) for the bridge's subscriptions, which
-the bridge creates only when the client subscribes: the run starts once the client
-listens, so it sees the whole run.
+rclpy.serialization and compared with the bag the recorder wrote, byte for byte.
+
+The bridge subscribes only when the client does, and its subscriptions do not count in
+the graph's start-up handshake (node_support.OBSERVER_NODES: the bridge must not stand
+in for the recorder); so that the client sees the whole run,
+hoop_sim also waits for a reliable subscription on /hoop/markers of this test's, made
+once the bridge's subscriptions are on the graph.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ import re
 import subprocess
 import sys
 import time
+from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -27,18 +32,21 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hoop_bringup.bag.msgdefs import message_definition
 from hoop_bringup.bag.reader import iter_raw
+from hoop_bringup.foxglove_bridge import NODE_NAME
 from hoop_bringup.foxglove_client import Session, watch
 from hoop_bringup.graph import TOPICS
 from hoop_control.msg_conv import HOOP_MARKERS, POLE_JOINT_STATES, stamp_ns
-from hoop_control.testing import fresh_domain_id, graph_env
+from hoop_control.testing import GraphPeer, fresh_domain_id, graph_env
 
 DURATION = 3.0
+T = 0.005  # s, the control period
 SUBSCRIBED = (HOOP_MARKERS, POLE_JOINT_STATES)
 TYPES = {HOOP_MARKERS: MarkerArray, POLE_JOINT_STATES: JointState}
 CONNECT_TIMEOUT_S = 120.0  # generous: the machine may be loaded
-# hoop_sim's handshake (config/default.yaml) with one more subscriber on the two topics
-# the client shows: the bridge's.
-SIM_HANDSHAKE = ("/pole/joint_states:3 /hoop/contact_state_truth:2 /hoop/pose_truth:2 "
+LAUNCH_TIMEOUT_S = 400.0
+# hoop_sim's handshake (config/default.yaml) with one more subscriber on /hoop/markers: the
+# test's gate.
+SIM_HANDSHAKE = ("/pole/joint_states:2 /hoop/contact_state_truth:2 /hoop/pose_truth:2 "
                  "/pole/pose_truth:2 /hoop/markers:2 /clock:4")
 URL = re.compile(r"foxglove: (ws://\S+)")
 pytestmark = pytest.mark.slow
@@ -101,6 +109,13 @@ def check_stream(session: Session, bag: Path) -> dict[str, int]:
     return counts
 
 
+def bridge_subscribed(peer: GraphPeer, topics: Iterable[str]) -> bool:
+    """Whether the bridge's subscriptions on every topic are on the graph."""
+    return all(any(info.node_name == NODE_NAME
+                   for info in peer.node.get_subscriptions_info_by_topic(topic))
+               for topic in topics)
+
+
 @pytest.fixture(scope="module")
 def live(tmp_path_factory, launch_command, config_file):
     """A 3 s lockstep run with --foxglove 0, watched by a client from its first tick:
@@ -109,18 +124,28 @@ def live(tmp_path_factory, launch_command, config_file):
     config = config_file(base / "handshake.yaml",
                          {"hoop_sim": {"wait_for_subscribers": SIM_HANDSHAKE}})
     out = base / "run"
+    domain = fresh_domain_id()
     proc = subprocess.Popen(
         launch_command(out, "--duration", str(DURATION), "--mode", "lockstep", "--estimator",
                        "truth_samples", "--config", str(config), "--foxglove", "0"),
-        env=graph_env(fresh_domain_id()), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
+        env=graph_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    observer = gate = None
     try:
         log = out / "logs" / "hoop_foxglove.log"
         url = wait_for_url(lambda: log.read_text() if log.exists() else "")
         assert url.startswith("ws://127.0.0.1:")  # localhost unless told otherwise
-        session = watch(url, SUBSCRIBED)
+        with ThreadPoolExecutor(1) as pool:
+            watching = pool.submit(watch, url, SUBSCRIBED)
+            observer = GraphPeer(domain, {}, {})
+            assert observer.wait_for(lambda: bridge_subscribed(observer, SUBSCRIBED),
+                                     CONNECT_TIMEOUT_S), "the bridge did not subscribe"
+            gate = GraphPeer(domain, {HOOP_MARKERS: MarkerArray}, {})  # hoop_sim starts
+            session = watching.result(timeout=LAUNCH_TIMEOUT_S)
         stdout, stderr = proc.communicate(timeout=CONNECT_TIMEOUT_S)
     finally:
+        for peer in (observer, gate):
+            if peer is not None:
+                peer.close()
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
@@ -131,8 +156,10 @@ def live(tmp_path_factory, launch_command, config_file):
 def test_live_graph_served_to_a_foxglove_client(live):
     session, out = live
     counts = check_stream(session, out / "bag")
-    # The client saw the run from its start: the first tick's joint state and markers.
+    # The client saw the run from its start: the first tick's joint state and markers;
+    # the recorder too (the bridge, best effort, did not count in hoop_sim's handshake).
     assert min(t for t, _ in session.messages[POLE_JOINT_STATES]) == 0
+    assert len(bag_messages(out / "bag", POLE_JOINT_STATES)) == round(DURATION / T) + 1
     assert counts[POLE_JOINT_STATES] > counts[HOOP_MARKERS] > 0
     assert max(session.times) >= round(0.9 * DURATION * 1e9)
 

@@ -12,9 +12,14 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hoop_bringup.foxglove_bridge import MARKER_ARRAY_TYPE, log_time_of
+from hoop_bringup.foxglove_bridge import MARKER_ARRAY_TYPE, NODE_NAME, log_time_of
 from hoop_bringup.launch import Launch, LaunchError, build_parser
+from hoop_control.node_support import OBSERVER_NODES
 from hoop_control.testing import fresh_domain_id, graph_env
+
+
+def test_the_bridge_is_an_observer_of_the_handshake():
+    assert NODE_NAME in OBSERVER_NODES
 
 
 def test_log_time_is_the_stamp_of_the_cdr_bytes():

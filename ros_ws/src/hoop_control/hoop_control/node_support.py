@@ -58,6 +58,9 @@ EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETERS = 0, 1, 2
 GRAPH_CONFIG = ("hoop_control", "graph.yaml")
 EXECUTORS = ("events", "single")
 _GATE_POLL_S = 0.02
+# Nodes that watch the graph without being part of it (hoop_bringup.foxglove_bridge's):
+# never counted in the start-up handshake.
+OBSERVER_NODES = frozenset({"hoop_foxglove"})
 _SPIN_TIMEOUT_S = 0.1
 _ACK_TIMEOUT_S = 20.0  # a reliable subscriber starved by CPU load may need long
 _FAILED_ACK_TIMEOUT_S = 2.0  # after a failure: a dead peer never acknowledges
@@ -421,9 +424,18 @@ class GraphNode(Node):
         wait_for_subscribers (call before start_when_subscribed)."""
         self._wanted_subscribers.update(self._arm_subscribers)
 
+    def handshake_subscription_count(self, topic: str) -> int:
+        """The matched subscriptions of our publisher on topic, less those of OBSERVER_NODES
+        on the graph: a viewer (the Foxglove bridge subscribes while a client watches) is
+        not a consumer the graph waits for, and must not stand in for the recorder."""
+        observers = sum(info.node_name in OBSERVER_NODES
+                        for info in self.get_subscriptions_info_by_topic(topic))
+        return self._graph_publishers[topic].get_subscription_count() - observers
+
     def start_when_subscribed(self, on_ready: Callable[[], None]) -> None:
         """Call on_ready once every publisher named in wait_for_subscribers has its count of
-        matched subscriptions; fail after startup_timeout."""
+        matched subscriptions (handshake_subscription_count: viewers not counted); fail
+        after startup_timeout."""
         unknown = sorted(set(self._wanted_subscribers) - set(self._graph_publishers))
         if unknown:
             raise WAIT_SPEC.error(
@@ -437,7 +449,7 @@ class GraphNode(Node):
             missing = [
                 f"{topic} has {have} of {want}"
                 for topic, want in self._wanted_subscribers.items()
-                if (have := self._graph_publishers[topic].get_subscription_count()) < want
+                if (have := self.handshake_subscription_count(topic)) < want
             ]
             if not missing:
                 timer.cancel()
