@@ -14,7 +14,7 @@ schema (schema encoding ``ros2msg``, the same text as the bag's: hoop_bringup.ba
 and message encoding ``cdr``: the payloads are the CDR bytes as received, never
 deserialized. A topic gets its ROS subscription only while at least one client is
 subscribed to its channel (as ROS's foxglove_bridge does): with no viewer connected the
-bridge is not a reader of anything and the graph does not serve it; its subscriptions
+bridge reads nothing but /clock (its sim-time source); its subscriptions
 never count in the graph's start-up handshake (node_support.OBSERVER_NODES). They
 are best effort, keep last BRIDGE_DEPTH: a reliable writer never waits for a best-effort
 reader, so a slow viewer loses samples instead of slowing the loop.
