@@ -2,7 +2,8 @@
 factor (summary.json's realtime_factor: sim time per wall time while hoop_sim ticks)
 without the bridge and with it, a client subscribed to every topic (the worst case: the
 Foxglove app showing everything; --topics: those only, e.g. the layout's;
-hoop_bringup.foxglove_client, in this process). The lockstep and start-up timeouts are
+hoop_bringup.foxglove_client, in this process; `--topics` alone: no client, the bridge
+idle). The lockstep and start-up timeouts are
 raised (TIMEOUTS): under `nice` on a loaded machine the defaults end runs.
 
 The runs alternate (without, with, without, ...) so that the machine's slow and fast
@@ -93,7 +94,7 @@ def _run(command, out, bridge, topics, load, stdout, stderr) -> dict:
                             stderr=stderr, text=True)
     received: dict[str, int] = {}
     cpu: dict[str, float] = {}
-    if bridge:
+    if bridge and topics != []:
         log = out / "logs" / "hoop_foxglove.log"
         while not (log.exists() and URL.search(log.read_text())):
             if proc.poll() is not None:
@@ -107,7 +108,7 @@ def _run(command, out, bridge, topics, load, stdout, stderr) -> dict:
     while proc.poll() is None:
         cpu.update(cpu_seconds(proc.pid))
         time.sleep(0.2)
-    if bridge:
+    if bridge and topics != []:
         thread.join(60.0)
     if proc.returncode != 0 or not (out / "summary.json").exists():
         stderr.seek(0)
@@ -123,7 +124,8 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=4)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--plant", default="talos_arm", choices=("talos_arm", "ideal"))
-    parser.add_argument("--topics", nargs="+", help="the topics the client shows (default: all)")
+    parser.add_argument("--topics", nargs="*",
+                        help="the topics the client shows (default: all; none: no client)")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
     runs = []
@@ -147,7 +149,7 @@ def main() -> None:
             if len(diffs) > 1 else float("nan"))
     result = {
         "plant": args.plant, "duration": args.duration, "pairs": args.pairs,
-        "client_topics": args.topics or "all",
+        "client_topics": "all" if args.topics is None else args.topics,
         "complete_pairs": len(pairs),
         "bridge_cpu_s": [b["cpu_s"].get("hoop_bringup.foxglove_bridge") for _, b in pairs],
         "without": without, "with": with_,
