@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "mcap>=1.6", "PyYAML"],
+    install_requires=["setuptools", "mcap>=1.6", "PyYAML", "foxglove-sdk", "websockets"],
     zip_safe=True,
     maintainer="Hoop team",
     maintainer_email="dev@hoop-robotics.org",
@@ -19,6 +19,7 @@ setup(
     entry_points={
         "console_scripts": [
             "hoop_recorder = hoop_bringup.recorder:main",
+            "hoop_foxglove = hoop_bringup.foxglove_bridge:main",
             "hoop-bag = hoop_bringup.bag.cli:main",
             "hoop-launch = hoop_bringup.launch:main",
             "hoop-report = hoop_bringup.report:main",

@@ -5,7 +5,8 @@ recorder) as separate processes, show its progress, stop it, and summarize the r
                 [--arm-scenario NAME] [--physics model|mujoco]
                 [--estimator camera|truth_samples]
                 [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
-                [--real-time-factor X] [--domain-id N] [--no-rt] [--no-pin] [--quiet]
+                [--real-time-factor X] [--domain-id N] [--no-rt] [--no-pin]
+                [--foxglove [PORT]] [--foxglove-host HOST] [--quiet]
 
 Parameters: the nodes' config files (hoop_control/config/graph.yaml for the whole graph,
 then each package's config/default.yaml), then --config FILE (a ROS params file: a `/**`
@@ -46,6 +47,11 @@ other two to the one before; the recorder time-shared (niced); where the OS refu
 warning names the node and it runs with normal scheduling. `--no-rt`: no SCHED_FIFO;
 `--no-pin`: no pinning. What each node asked for is written to <run>/graph.json
 (`scheduling`).
+
+--foxglove [PORT]: also run the Foxglove bridge (hoop_bringup.foxglove_bridge, a process
+of its own at the recorder's low priority), serving the graph's topics live on
+ws://127.0.0.1:PORT (default 8765; 0: a free port, printed in logs/hoop_foxglove.log);
+--foxglove-host HOST: listen on HOST instead (0.0.0.0: every interface).
 """
 
 from __future__ import annotations
@@ -79,7 +85,7 @@ from hoop_graph.params import (
     parse_subscriber_counts,
 )
 
-from hoop_bringup import dds, scheduling
+from hoop_bringup import dds, foxglove_bridge, scheduling
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.reader import bag_info
 from hoop_bringup.bag.recover import recover
@@ -135,10 +141,12 @@ class NodeProcess:
     specs: tuple[ParamSpec, ...] = ()
     settings: type | None = None  # with a from_params(values) classmethod
     nice: int = 0
+    parameters: tuple[str, ...] = ()  # without a package: the parameters it declares
 
 
 GRAPH = (
-    NodeProcess(RECORDER, "hoop_bringup.recorder", None, nice=RECORDER_NICE),
+    NodeProcess(RECORDER, "hoop_bringup.recorder", None, nice=RECORDER_NICE,
+                parameters=RECORDER_PARAMETERS),
     NodeProcess("hoop_vision_emu", "hoop_vision_emu.vision_node", "hoop_vision_emu",
                 vision_node.SPECS, vision_node.VisionSettings),
     NodeProcess("hoop_control", "hoop_control.control_node", "hoop_control",
@@ -147,6 +155,13 @@ GRAPH = (
                 sim_node.SimSettings),
 )
 SIM, CONTROL, VISION = "hoop_sim", "hoop_control", "hoop_vision_emu"
+FOXGLOVE = NodeProcess(foxglove_bridge.NODE_NAME, "hoop_bringup.foxglove_bridge", None,
+                       nice=RECORDER_NICE, parameters=foxglove_bridge.PARAMETERS)
+
+
+def graph_nodes(foxglove: bool = False) -> tuple[NodeProcess, ...]:
+    """The node processes of a run: GRAPH, and the Foxglove bridge if asked for."""
+    return (*GRAPH, FOXGLOVE) if foxglove else GRAPH
 
 
 class LaunchError(Exception):
@@ -216,12 +231,13 @@ def read_params_file(path: Path) -> dict[str, dict[str, Any]]:
     return blocks
 
 
-def merged_parameters(config: Path | None) -> dict[str, dict[str, Any]]:
+def merged_parameters(config: Path | None,
+                      nodes: Sequence[NodeProcess] = GRAPH) -> dict[str, dict[str, Any]]:
     """Every node's parameters: graph.yaml (all nodes), each package's default.yaml (its
     node), then the --config file (its `/**` block for all, named blocks for each)."""
     graph = read_params_file(config_file(*GRAPH_CONFIG)).get(ALL_NODES, {})
     params = {}
-    for node in GRAPH:
+    for node in nodes:
         params[node.name] = dict(graph)
         if node.package is not None:
             for block in read_params_file(config_file(node.package)).values():
@@ -232,7 +248,7 @@ def merged_parameters(config: Path | None) -> dict[str, dict[str, Any]]:
         if unknown:
             raise LaunchError(f"{config}: unknown node block(s) {unknown}; nodes: "
                               f"{sorted(params)}")
-        for node in GRAPH:
+        for node in nodes:
             params[node.name].update(blocks.get(ALL_NODES, {}))
             params[node.name].update(blocks.get(node.name, {}))
     return params
@@ -273,20 +289,24 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
     if args.estimator is not None:
         params[CONTROL]["estimator"] = args.estimator
     params[RECORDER]["output"] = str(bag_dir)
+    if FOXGLOVE.name in params:
+        params[FOXGLOVE.name]["port"] = args.foxglove
+        params[FOXGLOVE.name]["host"] = args.foxglove_host
 
 
-def check_parameters(params: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def check_parameters(params: dict[str, dict[str, Any]],
+                     nodes: Sequence[NodeProcess] = GRAPH) -> dict[str, Any]:
     """Check every node's parameters as the node will (ROS-free) and keep only those it
     declares; returns the settings of hoop_sim and hoop_control; raises LaunchError
     naming the node and the parameter."""
     graph_names = set(read_params_file(config_file(*GRAPH_CONFIG)).get(ALL_NODES, {}))
     settings = {}
     shared: dict[str, dict[str, Any]] = {}
-    for node in GRAPH:
+    for node in nodes:
         values = params[node.name]
         specs = (*COMMON_SPECS, *node.specs) if node.package is not None else ()
         known = ({"use_sim_time"} | {s.name for s in specs} if node.package is not None
-                 else set(RECORDER_PARAMETERS))
+                 else set(node.parameters))
         unknown = sorted(set(values) - known - graph_names)
         if unknown:
             raise LaunchError(f"{node.name}: unknown parameter(s) {unknown}; known: "
@@ -478,6 +498,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="realtime mode: no SCHED_FIFO for hoop_sim and hoop_control")
     parser.add_argument("--no-pin", action="store_true",
                         help="realtime mode: no pinning of the nodes to cores")
+    parser.add_argument("--foxglove", nargs="?", type=int, const=foxglove_bridge.DEFAULT_PORT,
+                        metavar="PORT",
+                        help="serve the topics live to Foxglove on ws://HOST:PORT "
+                             f"(default port {foxglove_bridge.DEFAULT_PORT})")
+    parser.add_argument("--foxglove-host", default=foxglove_bridge.DEFAULT_HOST,
+                        help="--foxglove: the address to listen on (default "
+                             f"{foxglove_bridge.DEFAULT_HOST}, this machine only)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
     return parser
 
@@ -499,12 +526,15 @@ class Launch:
         self.args = args
         self.log = (lambda *_: None) if args.quiet else (
             lambda msg: print(f"[{PROG}] {msg}", file=sys.stderr, flush=True))
-        params = merged_parameters(args.config)
+        if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+            raise LaunchError(f"--foxglove: port must lie in [0, 65535], got {args.foxglove}")
+        self.nodes = graph_nodes(args.foxglove is not None)
+        params = merged_parameters(args.config, self.nodes)
         mode = args.mode or params[SIM].get("mode", "lockstep")
         self.out = args.out or default_out(mode)
         self.bag_dir = (self.out / "bag").resolve()
         apply_options(params, args, self.bag_dir)
-        self.settings = check_parameters(params)
+        self.settings = check_parameters(params, self.nodes)
         self.params = params
         self.children: dict[str, Child] = {}
         self.failure = ""  # why the run failed, one line
@@ -527,7 +557,7 @@ class Launch:
         namespace = f"/hoop_{os.getpid()}"
         plans = {node.name: scheduling.plan(node.name, node.nice, self.mode == "realtime",
                                             not self.args.no_rt, not self.args.no_pin)
-                 for node in GRAPH}
+                 for node in self.nodes}
         (self.out / "graph.json").write_text(json.dumps(
             {"domain_id": domain_id, "domain_from": source, "namespace": namespace,
              "scheduling": {name: plan.describe() for name, plan in plans.items()}}) + "\n")
@@ -542,10 +572,14 @@ class Launch:
         code = EXIT_OK
         monitor = None
         try:
-            for node in GRAPH:  # before any thread of ours: see _child_setup
+            for node in self.nodes:  # before any thread of ours: see _child_setup
                 self.children[node.name] = Child(node, params_file, log_dir, env, namespace,
                                                  plans[node.name])
             self._check_scheduling()
+            if FOXGLOVE.name in self.children:
+                self.log(f"Foxglove: ws://{self.args.foxglove_host}:{self.args.foxglove}"
+                         if self.args.foxglove else
+                         f"Foxglove: see {self.children[FOXGLOVE.name].log_path}")
             monitor = Monitor(domain_id, namespace)
             code = self._watch(monitor)
         except Stopped as stop:
