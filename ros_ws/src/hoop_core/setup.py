@@ -21,7 +21,7 @@ setup(
     entry_points={
         "console_scripts": [
             "hoop-offline = hoop_core.offline:main",
-            "hoop-vision-sweep = hoop_core.vision_sweep:main",
+            "hoop-sweep = hoop_core.sweep.cli:main",
         ],
     },
 )

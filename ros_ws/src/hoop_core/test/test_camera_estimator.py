@@ -4,7 +4,6 @@ sensor's determinism; the offline closed loop on the camera."""
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -22,10 +21,10 @@ from hoop_core.estimation.camera_estimator import (
 )
 from hoop_core.estimation.loop_estimators import CameraLoopEstimator, estimation_summary
 from hoop_core.integrate import Trajectory
-from hoop_core.report.metrics import jsonable, summarize
+from hoop_core.report.metrics import summarize
 from hoop_core.scenario import initial_state
+from hoop_core.sweep.criteria import failures
 from hoop_core.vision.sensor import DROPPED, OK, CameraConfig, CameraPoseSensor
-from hoop_core.vision_sweep import failures
 
 PARAMS = Params.paper()
 T, TPF = 0.005, 4
@@ -263,98 +262,3 @@ def test_closed_loop_on_the_camera_meets_the_objectives() -> None:
     assert np.isnan(run.extra["xi"][held]).all() and (run.u[held] == 0.0).all()
     assert not np.isnan(run.extra["xi"][FIRST]).any()
 
-
-def test_tiny_vision_sweep_writes_its_table(tmp_path, capsys) -> None:
-    """hoop-vision-sweep on 1 s runs: every level fails (the objectives' window holds the
-    start), so each axis stops at its first level; the table names what fails."""
-    from hoop_core.vision_sweep import main
-
-    out = tmp_path / "sweep"
-    assert main(["--duration", "1", "--pixel-noise-levels", "0.5,8", "--latency-levels",
-                 "0.01", "--drop-rate-levels", "0.5", "--out", str(out)]) == 0
-    data = json.loads((out / "sweep.json").read_text())
-    rows = data["rows"]
-    assert data["seeds"] == [0]
-    assert [(r["axis"], r["level"], r["seed"]) for r in rows] == [
-        ("pixel_noise", 0.5, 0), ("latency", 0.01, 0), ("drop_rate", 0.5, 0)]
-    assert all(not r["ok"] and any("z_o" in f for f in r["failures"]) for r in rows)
-    assert rows[2]["frames"]["no_estimate"] > 0  # half the frames lost
-    table = (out / "sweep.md").read_text()
-    assert table.count("\n| pixel_noise | 0.5 px | 0 | no |") == 1 and "\\|z_o - z_od\\|" in table
-    assert "pixel_noise = 0.5 px, seed 0: FAILS" in capsys.readouterr().err
-    assert main(["--duration", "1", "--latency-levels", "-1", "--out", str(out)]) == 2
-    assert "latency" in capsys.readouterr().err
-
-
-def test_vision_sweep_arguments(capsys) -> None:
-    """--seeds takes N, A-B and comma lists, --seed one seed, --jobs a positive count;
-    anything else exits 2 naming the argument."""
-    from hoop_core.vision_sweep import build_parser
-
-    parse = build_parser().parse_args
-    assert parse([]).seeds == (0,) and parse([]).jobs == 1
-    assert parse(["--seeds", "0-4"]).seeds == (0, 1, 2, 3, 4)
-    assert parse(["--seeds", "3,1"]).seeds == (3, 1)
-    assert parse(["--seeds", "0-1,7"]).seeds == (0, 1, 7)
-    assert parse(["--seed", "5", "--jobs", "2"]).seeds == (5,)
-    assert parse(["--jobs", "2"]).jobs == 2
-    for bad, message in ((["--seeds", "4-0"], "empty seed range"),
-                         (["--seeds", "a"], "expected seeds"),
-                         (["--seeds", "-1"], "non-negative"),
-                         (["--seeds", "0,1-2,2"], "twice"),
-                         (["--seed", "0-2"], "one seed"),
-                         (["--seed", "1", "--seeds", "2"], "not allowed"),
-                         (["--jobs", "0"], "positive integer"),
-                         (["--jobs", "x"], "positive integer"),
-                         (["--drop-rate-levels", "0.4,0.2"], "levels must increase")):
-        with pytest.raises(SystemExit) as exit_:
-            parse(bad)
-        assert exit_.value.code == 2
-        assert message in capsys.readouterr().err, bad
-
-
-@pytest.mark.slow
-def test_vision_sweep_over_seeds_gives_the_failing_levels_distribution(tmp_path) -> None:
-    """2 seeds, 2 drop rates, 24 s runs (the objectives' window then starts after the
-    spin-up): seed 0 leaves the law's domain at 40 % drops during the spin-up, seed 1 meets
-    the objectives there and fails at 98 % (docs/vision.md); the summary is rebuilt here
-    from the runs, and the runs do not depend on the number of workers."""
-    from hoop_core.vision_sweep import main, sweep
-
-    out, levels, seeds = tmp_path / "sweep", (0.4, 0.98), (0, 1)
-    assert main(["--duration", "24", "--axes", "drop_rate", "--drop-rate-levels", "0.4,0.98",
-                 "--seeds", "0,1", "--jobs", "2", "--out", str(out)]) == 0
-    data = json.loads((out / "sweep.json").read_text())
-    rows = data["rows"]
-    first_failing = {}
-    for seed in seeds:
-        runs = [r for r in rows if r["seed"] == seed]
-        # each seed runs the levels in order up to its first failing one
-        assert [r["level"] for r in runs] == list(levels[:len(runs)])
-        assert all(r["ok"] for r in runs[:-1])
-        first_failing[seed] = None if runs[-1]["ok"] else runs[-1]["level"]
-    assert first_failing == {0: 0.4, 1: 0.98}
-    assert any("stopped" in f for f in rows[0]["failures"])
-    assert [(p["seed"], p["last_met"], p["first_failing"]) for p in data["per_seed"]] == [
-        (seed, None if level == levels[0] else levels[levels.index(level) - 1], level)
-        for seed, level in first_failing.items()]
-    summary = data["summary"]["drop_rate"]
-    ordered = sorted(first_failing.values())
-    assert (summary["first_failing_min"], summary["first_failing_median"],
-            summary["first_failing_max"], summary["failing_seeds"]) == (
-        ordered[0], ordered[0], ordered[-1], 2)
-    assert [(p["level"], p["run"], p["met"], p["fraction_met"]) for p in summary["levels"]] == [
-        (level, sum(r["level"] == level for r in rows),
-         sum(r["ok"] for r in rows if r["level"] == level),
-         sum(r["ok"] for r in rows if r["level"] == level) / len(seeds)) for level in levels]
-    assert summary["levels"][0]["fraction_met"] == 0.5  # seed 1 of the two
-    table = (out / "sweep.md").read_text()
-    assert "| drop_rate | 0.4 | 0.98 | 0.4 | 0.4 | 0.98 | 2 of 2 |" in table
-    assert "| drop_rate | 0.4 | 2 | 1 | 0.50 |" in table
-
-    def physics(run: dict) -> dict:
-        return {k: v for k, v in run.items() if k != "wall_time"}
-
-    in_process = sweep({"drop_rate": levels}, 24.0, seeds, jobs=1, log=lambda _: None)
-    assert [physics(r) for r in json.loads(json.dumps(jsonable(in_process)))] == [
-        physics(r) for r in rows]

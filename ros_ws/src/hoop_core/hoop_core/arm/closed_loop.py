@@ -17,7 +17,7 @@ limits, or a controller its own.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,20 +37,31 @@ from hoop_core.control.controller import HoopController
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
+from hoop_core.model import HoopPoleModel
+from hoop_core.plant import Plant
 from hoop_core.report.metrics import summarize
 from hoop_core.vision.sensor import CameraConfig
 
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
-                   pole_mass: float = 0.5) -> tuple[ArmPlant, HoopController]:
+                   pole_mass: float = 0.5, plant_changes: Mapping[str, float] | None = None
+                   ) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
     contact at the scenario's z_od; shaping with lookahead half a control period:
-    `ArmSetup`) and the scenario's controller on its xy_rxry model."""
+    `ArmSetup`) and the scenario's controller on its xy_rxry model. plant_changes: a
+    model mismatch, the plant's hoop parameters (`Params` names m_h, l_h, r_h) and real
+    pole mass (`pole_mass` [kg]) changed while the controller and the shaping keep the
+    nominal ones."""
     setup = ArmSetup(scenario, grasp, pole_mass)
+    changes = dict(plant_changes or {})
+    true_mass = changes.pop("pole_mass", pole_mass)
     timing = scenario.timing
-    plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()), timing.plant_dt,
-                     timing.method)
-    return plant, HoopController(plant.model, scenario.controller_config())
+    shaping = setup.make_shaping(setup.make_arm())
+    arm = None if true_mass == pole_mass else ArmSetup(scenario, grasp, true_mass).make_arm()
+    plant = ArmPlant(scenario.params.with_changes(**changes), shaping, timing.plant_dt,
+                     timing.method, arm)
+    model = plant.model if not plant_changes else HoopPoleModel(scenario.params, "xy_rxry")
+    return plant, HoopController(model, scenario.controller_config())
 
 
 @dataclass(frozen=True)
@@ -139,7 +150,9 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
                         progress: Callable[[float], None] | None = None,
                         estimator: str = "truth_samples", camera: CameraConfig | None = None,
-                        seed: int = 0, handover: bool = True) -> ArmLoopRun:
+                        seed: int = 0, handover: bool = True,
+                        plant_changes: Mapping[str, float] | None = None,
+                        wrap_plant: Callable[[Plant], Plant] | None = None) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -147,10 +160,12 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     handover: the camera estimator starts from the start's hoop state
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
     before t = 0; without it the arm is held at u = 0 until two frames are in, which
-    throws it off its orbit, docs/arm.md)."""
+    throws it off its orbit, docs/arm.md); plant_changes: the plant's parameter changes
+    (`build_arm_loop`); wrap_plant: what the loop sees of the arm plant (e.g.
+    `hoop_core.sweep.late.LateCommandPlant`; default the arm plant itself)."""
     if isinstance(scenario, str):
         scenario = ArmSetup.named(scenario, grasp, pole_mass).scenario
-    plant, controller = build_arm_loop(scenario, grasp, pole_mass)
+    plant, controller = build_arm_loop(scenario, grasp, pole_mass, plant_changes)
     q0, nu0 = start if start is not None else steady_orbit_state(scenario)
     timing = scenario.timing
     prior = handover_prior(q0[:5], nu0[:2]) if handover else None
@@ -161,10 +176,11 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
         q = plant.state[0]
         return (*plant.coupled.hoop_pose_world(q), *plant.coupled.pole_pose_world(q))
 
-    hoop = make_loop_estimator(estimator, plant.model, timing.control_period,
+    hoop = make_loop_estimator(estimator, controller.model, timing.control_period,
                                timing.ticks_per_frame, camera, seed, prior, true_poses)
-    run = run_closed_loop(plant, controller, q0, nu0, duration, timing, progress,
-                          record_contact=False, estimator=hoop)
+    run = run_closed_loop(plant if wrap_plant is None else wrap_plant(plant), controller, q0,
+                          nu0, duration, timing, progress, record_contact=False,
+                          estimator=hoop)
     shaping = plant.shaping
     return ArmLoopRun(run=run, log=plant.log(), arm=plant.arm, scenario=scenario,
                       saturated_steps=shaping.saturated_steps,

@@ -19,6 +19,7 @@ position limits, and the manipulability along the run. Collisions are not checke
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,11 +85,13 @@ class ArmScenario:
         """The working (`default`) controller for this scenario's targets."""
         return ControllerConfig.preset("default", self.gamma_dot_d, self.z_od)
 
-    def initial_state(self, model: HoopPoleModel) -> tuple[np.ndarray, np.ndarray]:
-        """The paper's initial state, gamma_dot scaled by gamma_dot_d / the paper's."""
+    def initial_state(self, model: HoopPoleModel, overrides: Mapping[str, float] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The paper's initial state, gamma_dot scaled by gamma_dot_d / the paper's, with
+        `overrides` by name applied (`hoop_core.scenario.initial_state`)."""
         paper = paper_gamma_dot_d(Params.paper().r_p, Params.paper().l_h)
         gamma_dot = PAPER_INITIAL["gamma_dot"] * self.gamma_dot_d / paper
-        return initial_state(model, {"gamma_dot": gamma_dot})
+        return initial_state(model, {"gamma_dot": gamma_dot, **(overrides or {})})
 
 
 ARM_SCENARIOS: dict[str, ArmScenario] = {

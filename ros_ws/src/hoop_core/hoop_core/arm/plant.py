@@ -409,7 +409,9 @@ class ArmPlant:
     `self.model`, xy_rxry); shaping: the inertia-shaping controller of the arm that holds
     the real pole (its `arm`); dt [s] and method: the integration step and method of the
     torque plant `self.torque_plant` (an `ArmTorquePlant`; its coupled model is
-    `self.coupled`).
+    `self.coupled`); arm: the arm the torque plant carries (default the shaping's; another
+    pole mass on the same mount geometry is a model mismatch: `hoop-sweep`'s
+    plant.pole_mass).
 
     Per advance the shaping turns u and the torque plant's F/T reading (the hoop's wrench
     for the accelerations under the torque held up to that instant, one sample old; at
@@ -422,9 +424,9 @@ class ArmPlant:
     """
 
     def __init__(self, params: Params, shaping: InertiaShapingController, dt: float = 1e-3,
-                 method: ButcherTableau = RK4) -> None:
+                 method: ButcherTableau = RK4, arm: TalosArm | None = None) -> None:
         self.shaping = shaping
-        self.arm = shaping.arm
+        self.arm = arm or shaping.arm
         self.model = HoopPoleModel(params, "xy_rxry")
         self.torque_plant = ArmTorquePlant(params, self.arm, dt, method=method)
         self.coupled = self.torque_plant.model

@@ -1,0 +1,350 @@
+"""hoop-sweep (issue #15): specs refused before any trial, pure trials, the same table on
+every backend and number of jobs, nothing lost when killed, faults recorded, the
+late-command wrapper and the plant-only model mismatch."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import yaml
+
+from hoop_core.model import HoopPoleModel
+from hoop_core.params import Params
+from hoop_core.plant import PlantStep
+from hoop_core.sweep import trial as trial_module
+from hoop_core.sweep.cli import main
+from hoop_core.sweep.late import LateCommandPlant
+from hoop_core.sweep.spec import load_spec, parse_spec
+from hoop_core.sweep.store import PARTS, TABLE
+from hoop_core.sweep.trial import draw, run_trial
+
+HERE = Path(__file__).resolve().parent
+# 20 short trials on the ideal pole: launch coordinates, a plant mismatch, late commands.
+SPEC = {
+    "name": "tiny", "plant": "ideal", "physics": "model", "estimator": "truth_samples",
+    "duration": 0.5, "trials": 20, "seed": 7, "fixed": {"gamma": 0.0},
+    "vary": {"z_o": {"uniform": [0.22, 0.33]}, "theta": {"uniform": [0.0, 6.283]},
+             "gamma_dot": {"normal": [1.0472, 0.1]},
+             "late_command_rate": {"choice": [0.0, 0.3]},
+             "plant.m_h": {"uniform": [0.045, 0.055]}},
+    "criteria": "capture",
+}
+
+
+def write_spec(path: Path, **changes: object) -> Path:
+    path.write_text(yaml.safe_dump({**SPEC, **changes}))
+    return path
+
+
+def physics(table) -> dict:
+    """The table without its wall-clock times."""
+    return {k: v for k, v in table.to_pydict().items() if k != "wall_time"}
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory) -> tuple[Path, dict]:
+    """The 20-trial sweep in this process (local, 1 job): its folder and table."""
+    root = tmp_path_factory.mktemp("serial")
+    assert main([str(write_spec(root / "tiny.yaml")), "--out", str(root / "out"),
+                 "--quiet"]) == 0
+    return root, physics(pq.read_table(root / "out" / TABLE))
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"vary": {"z_oo": {"uniform": [0, 1]}}}, "unknown name(s) 'z_oo'"),
+    ({"fixed": {"plant.g0": 9.0}}, "unknown name(s) 'plant.g0'"),
+    ({"colour": "red"}, "unknown spec key(s) 'colour'"),
+    ({"vary": {"z_o": {"uniform": [0.33, 0.22]}}}, "empty or inverted range"),
+    ({"vary": {"z_o": {"uniform": [0.3, 0.3]}}}, "empty or inverted range"),
+    ({"vary": {"z_o": {"uniform": [0.3]}}}, "takes two numbers"),
+    ({"vary": {"z_o": {"normal": [0.3, 0.0]}}}, "std must be positive"),
+    ({"vary": {"z_o": {"choice": []}}}, "empty list"),
+    ({"vary": {"z_o": {"triangle": [0, 1]}}}, "unknown distribution 'triangle'"),
+    ({"vary": {"z_o": [0.2, 0.3]}}, "must be one of {uniform"),
+    ({"vary": {"z_o": {"uniform": [0.2, "x"]}}}, "must be a finite number"),
+    ({"trials": "many"}, "trials must be an integer"),
+    ({"trials": 0}, "trials must be an integer >= 1"),
+    ({"seed": 1.5}, "seed must be an integer"),
+    ({"duration": -1.0}, "duration must be positive"),
+    ({"plant": "hexapod"}, "plant must be one of"),
+    ({"plant": "talos_arm", "physics": "mujoco"}, "mujoco is for the ideal pole"),
+    ({"criteria": "fun"}, "criteria must be one of"),
+    ({"fixed": {"pixel_noise": 1.0}}, "need estimator: camera"),
+    ({"estimator": "camera", "vary": {"drop_rate": {"choice": [0.0, 1.0]}}}, "drop_rate"),
+    ({"fixed": {"late_command_rate": 1.5}}, "must lie in [0, 1]"),
+    ({"fixed": {"plant.l_h": 0.01}}, "must exceed the pole radius"),
+    ({"fixed": {"z_o": 0.3}}, "both fixed and varied"),
+    ({"basin": ["z_o", "psi"]}, "basin must name two different varied names"),
+])
+def test_bad_specs_are_refused_before_any_trial(tmp_path, capsys, changes, message) -> None:
+    """A malformed spec: ValueError with the reason; the CLI exits 2 naming it and writes
+    nothing."""
+    data = {**SPEC, **changes}
+    with pytest.raises(ValueError) as error:
+        parse_spec(data)
+    assert message in str(error.value)
+    out = tmp_path / "out"
+    assert main([str(write_spec(tmp_path / "bad.yaml", **changes)), "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err and not out.exists()
+
+
+def test_missing_keys_and_bad_yaml_are_refused(tmp_path) -> None:
+    with pytest.raises(ValueError, match="spec lacks duration"):
+        parse_spec({k: v for k, v in SPEC.items() if k != "duration"})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(ValueError, match="bad.yaml: not valid YAML"):
+        load_spec(bad)
+
+
+def test_draws_are_a_pure_function_of_seed_and_index() -> None:
+    """Same (seed, index): same values and seeds, whatever the order of the spec's names;
+    another index or seed: other values; every draw inside its distribution."""
+    spec = parse_spec(SPEC)
+    reordered = parse_spec({**SPEC, "vary": dict(reversed(list(SPEC["vary"].items())))})
+    assert draw(spec, 4) == draw(reordered, 4) == draw(spec, 4)
+    assert draw(spec, 4).values != draw(spec, 5).values
+    assert draw(spec, 4).values != draw(parse_spec({**SPEC, "seed": 8}), 4).values
+    values = [draw(spec, i).values for i in range(200)]
+    assert all(0.22 <= v["z_o"] <= 0.33 and v["late_command_rate"] in (0.0, 0.3)
+               and v["gamma"] == 0.0 for v in values)
+    assert {v["late_command_rate"] for v in values} == {0.0, 0.3}
+
+
+class RecordingPlant:
+    """A plant that records the commands it is given (and has an acceleration)."""
+
+    def __init__(self) -> None:
+        self.model = HoopPoleModel(Params.paper(), "xy_rxry")
+        self.applied: list[float] = []
+        self.accelerations: list[float] = []
+
+    def reset(self, q, nu) -> PlantStep:
+        self.applied.clear()
+        return PlantStep(np.asarray(q), np.asarray(nu))
+
+    def acceleration(self, u) -> np.ndarray:
+        self.accelerations.append(float(u[0]))
+        return np.zeros(self.model.nv)
+
+    def advance(self, u, duration) -> PlantStep:
+        self.applied.append(float(u[0]))
+        return PlantStep(np.zeros(self.model.nq), np.zeros(self.model.nv))
+
+
+def test_late_command_plant_holds_the_previous_command_at_the_seeded_ticks() -> None:
+    """Commands 0, 1, 2, ...: at the ticks whose draw of default_rng(seed) is below the
+    rate (never the first), the plant applies the command applied before; the contact
+    force is asked under the applied command; a reset replays the same ticks."""
+    inner = RecordingPlant()
+    late = LateCommandPlant(inner, 0.3, seed=11)
+    q0, nu0 = np.zeros(9), np.zeros(6)
+    n = 400
+    draws = np.random.default_rng(11).random(n)
+    expected, previous = [], None
+    for k in range(n):
+        now = float(k) if previous is None or not draws[k] < 0.3 else previous
+        expected.append(now)
+        previous = now
+    for _ in range(2):  # the reset replays it
+        late.reset(q0, nu0)
+        inner.accelerations.clear()
+        for k in range(n):
+            late.acceleration(np.full(4, float(k)))
+            late.advance(np.full(4, float(k)), 0.005)
+        assert inner.applied == expected and inner.accelerations == expected
+        assert late.late_ticks == [k for k in range(1, n) if draws[k] < 0.3]
+    assert 0.2 < len(late.late_ticks) / n < 0.4
+    never = LateCommandPlant(RecordingPlant(), 0.0, seed=1)
+    always = LateCommandPlant(RecordingPlant(), 1.0, seed=1)
+    for plant in (never, always):
+        plant.reset(q0, nu0)
+        for k in range(5):
+            plant.advance(np.full(4, float(k)), 0.005)
+    assert never.plant.applied == [0, 1, 2, 3, 4] and always.plant.applied == [0.0] * 5
+    assert not hasattr(LateCommandPlant(object.__new__(type("P", (), {"model": None})), 0.1),
+                       "acceleration")
+    with pytest.raises(ValueError, match="late_command_rate"):
+        LateCommandPlant(inner, 1.2)
+
+
+def test_plant_mismatch_changes_only_the_plant(monkeypatch) -> None:
+    """plant.<name> on the ideal pole: the plant's model has the changed Params, the
+    controller's and the estimator's the nominal ones; late commands wrap the plant."""
+    seen = {}
+
+    def spy(plant, controller, q0, nu0, duration, timing, estimator, record_contact):
+        seen.update(plant=plant, controller=controller, estimator=estimator)
+        raise RuntimeError("spied")
+
+    monkeypatch.setattr(trial_module, "run_closed_loop", spy)
+    spec = parse_spec({**SPEC, "vary": {}, "fixed": {"plant.m_h": 0.08, "plant.l_h": 0.32,
+                                                     "plant.pole_mass": 12.0,
+                                                     "late_command_rate": 0.1}})
+    with pytest.raises(RuntimeError, match="spied"):
+        run_trial(spec, 0)
+    plant = seen["plant"]
+    assert isinstance(plant, LateCommandPlant) and plant.rate == 0.1
+    true = plant.plant.model.params
+    assert (true.m_h, true.l_h, true.m_p) == (0.08, 0.32, 12.0)
+    assert seen["controller"].model.params == Params.paper()
+
+
+def test_arm_mismatch_changes_only_the_plant() -> None:
+    """On the arm: the plant's hoop and real pole change, the controller's model and the
+    inertia shaping's arm keep the nominal ones."""
+    from hoop_core.arm.closed_loop import build_arm_loop
+    from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
+
+    scenario = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+    plant, controller = build_arm_loop(scenario, plant_changes={"m_h": 0.07,
+                                                                "pole_mass": 0.6})
+    assert plant.model.params.m_h == 0.07 and controller.model.params == scenario.params
+    assert plant.arm.mount.mass == 0.6 and plant.shaping.arm.mount.mass == 0.5
+    assert plant.torque_plant.model.params.m_h == 0.07
+    nominal, _ = build_arm_loop(scenario)
+    assert nominal.arm is nominal.shaping.arm
+
+
+def test_sweep_table_and_report(serial) -> None:
+    """The 20-trial table: one row per trial in order, the drawn values as drawn, the
+    verdict and metrics; the report with the rate's Wilson interval and the figures."""
+    root, table = serial
+    out = root / "out"
+    spec = parse_spec(SPEC)
+    assert table["trial"] == list(range(20))
+    for i in range(20):
+        for name, value in draw(spec, i).values.items():
+            assert table[name][i] == value
+    assert all(reason == "completed" for reason in table["stop_reason"])
+    # 0.5 s is too short to settle: nothing is captured, and the verdict says why
+    assert not any(table["captured"]) and all("tail_z_o_err_max" in f
+                                               for f in table["capture_failures"])
+    late = [n for n, rate in zip(table["late_commands"], table["late_command_rate"],
+                                 strict=True) if rate > 0]
+    assert late and all(n > 0 for n in late)
+    assert all(n == 0 for n, rate in zip(table["late_commands"], table["late_command_rate"],
+                                         strict=True) if rate == 0)
+    report = (out / "report.md").read_text()
+    assert "0 / 20 = 0.000 (Wilson 95 % [0.000, 0.161])" in report
+    assert "## Rate by late_command_rate" in report and "| 0.3 |" in report
+    for png in ("basin.png", "rate_z_o.png", "rate_plant.m_h.png"):
+        assert (out / png).stat().st_size > 1000
+    assert not (out / PARTS).exists()
+
+
+def test_same_table_on_two_local_jobs(serial, tmp_path) -> None:
+    """local with 2 worker processes gives the 1-job table (wall times aside)."""
+    root, table = serial
+    out = tmp_path / "out"
+    assert main([str(root / "tiny.yaml"), "--jobs", "2", "--out", str(out), "--quiet",
+                 "--no-figures"]) == 0
+    assert physics(pq.read_table(out / TABLE)) == table
+
+
+@pytest.mark.slow
+def test_same_table_on_a_local_ray_runtime(serial, tmp_path) -> None:
+    """ray on a local 2-CPU runtime gives the local table (wall times aside)."""
+    pytest.importorskip("ray")
+    root, table = serial
+    out = tmp_path / "out"
+    assert main([str(root / "tiny.yaml"), "--backend", "ray", "--jobs", "2", "--out",
+                 str(out), "--quiet", "--no-figures"]) == 0
+    assert physics(pq.read_table(out / TABLE)) == table
+
+
+def test_killed_sweep_resumes_to_the_same_table(serial, tmp_path) -> None:
+    """SIGKILL of a running sweep as soon as it has stored a trial: the folder keeps what
+    was stored, --resume runs the rest only, and the table is the uninterrupted one."""
+    root, table = serial
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hoop_core.sweep.cli", str(root / "tiny.yaml"), "--out",
+         str(out), "--quiet", "--no-figures"], stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120.0
+    while not list((out / PARTS).glob("part-*.parquet")) and time.monotonic() < deadline:
+        assert process.poll() is None, "the sweep ended before it was killed"
+        time.sleep(0.02)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    from hoop_core.sweep.store import TrialStore
+
+    stored = TrialStore(out, parse_spec(SPEC).value_names).done()
+    assert 1 <= len(stored) < 20 and not (out / TABLE).exists()
+    assert main([str(root / "tiny.yaml"), "--out", str(out), "--quiet", "--no-figures"]) == 2
+    assert main([str(root / "tiny.yaml"), "--out", str(out), "--resume", "--quiet",
+                 "--no-figures"]) == 0
+    assert physics(pq.read_table(out / TABLE)) == table
+    other = write_spec(tmp_path / "other.yaml", seed=8)
+    assert main([str(other), "--out", str(out), "--resume", "--quiet"]) == 2
+
+
+def test_a_trial_that_raises_or_kills_its_worker_is_recorded(tmp_path, monkeypatch) -> None:
+    """A trial that raises: its row has the error as stop reason; a trial whose worker
+    dies: retried once alone, then recorded; every other trial runs."""
+    monkeypatch.syspath_prepend(str(HERE))
+    import sweep_faults
+
+    spec_path = write_spec(tmp_path / "tiny.yaml", trials=12)
+    for jobs in ("1", "2"):
+        out = tmp_path / f"out{jobs}"
+        args = [str(spec_path), "--out", str(out), "--jobs", jobs, "--quiet"]
+        assert main(args, fn=sweep_faults.faulty_trial) == 0
+        table = pq.read_table(out / TABLE).to_pydict()
+        assert table["trial"] == list(range(12))
+        raised = table["stop_reason"][sweep_faults.RAISES]
+        assert raised == "error: RuntimeError: trial 3 broke on purpose"
+        assert "broke on purpose" in table["error"][sweep_faults.RAISES]
+        assert not table["success"][sweep_faults.RAISES]
+        if jobs == "2":
+            died = table["stop_reason"][sweep_faults.DIES]
+            assert died.startswith("error: worker died twice: BrokenProcessPool")
+        others = [i for i in range(12) if i not in (sweep_faults.RAISES, sweep_faults.DIES)]
+        assert all(table["stop_reason"][i] == "completed" for i in others)
+        assert "## Failed trials" in (out / "report.md").read_text()
+
+
+def test_arm_trial_runs_from_the_launch_state() -> None:
+    """One short trial on TALOS's arm from a launch state (the arm at its nominal
+    posture, at rest): the row has the arm's figures and the capture verdict."""
+    spec = parse_spec({**SPEC, "plant": "talos_arm", "duration": 0.05, "vary": {},
+                       "fixed": {"z_o": 0.25, "psi": 0.02, "gamma_dot": 1.0}})
+    row = run_trial(spec, 0)
+    assert row["stop_reason"] == "completed", row["stop_reason"]
+    assert row["z_o"] == 0.25 and not row["captured"]
+    assert np.isfinite(row["residual_z_abs_max"]) and row["residual_z_abs_max"] < 1e-3
+    assert np.isfinite(row["verdict_contact_normal_min"])
+
+
+def test_vision_spec_judges_the_hoop_objectives(tmp_path) -> None:
+    """criteria vision on the camera (1 s runs: the objectives' window holds the start,
+    so both fail on z_o); the row has the estimation RMS and frame counters."""
+    spec = write_spec(tmp_path / "vision.yaml", estimator="camera", duration=1.0, trials=2,
+                      criteria="vision", fixed={},
+                      vary={"pixel_noise": {"choice": [0.5, 8.0]}})
+    out = tmp_path / "out"
+    assert main([str(spec), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    table = pq.read_table(out / TABLE).to_pydict()
+    assert not any(table["success"])
+    assert all("|z_o - z_od| <= 2 mm" in f for f in table["vision_failures"])
+    assert all(np.isfinite(v) for v in table["est_psi_tail_rms"])
+    assert all(n > 0 for n in table["frames_fused"])
+
+
+def test_shipped_specs_are_valid() -> None:
+    """Every spec of studies/ loads."""
+    studies = HERE.parents[3] / "studies"
+    specs = sorted(studies.glob("*.yaml"))
+    assert len(specs) >= 6
+    for path in specs:
+        load_spec(path)
+
