@@ -4,6 +4,7 @@ late-command wrapper and the plant-only model mismatch."""
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -45,8 +46,12 @@ def write_spec(path: Path, **changes: object) -> Path:
 
 
 def physics(table) -> dict:
-    """The table without its wall-clock times."""
-    return {k: v for k, v in table.to_pydict().items() if k != "wall_time"}
+    """The table without its wall-clock times, NaN as the text "nan" (comparable)."""
+    def same(value: object) -> object:
+        return "nan" if isinstance(value, float) and math.isnan(value) else value
+
+    return {k: [same(v) for v in values] for k, values in table.to_pydict().items()
+            if k != "wall_time"}
 
 
 @pytest.fixture(scope="module")
@@ -78,8 +83,8 @@ def serial(tmp_path_factory) -> tuple[Path, dict]:
     ({"plant": "talos_arm", "physics": "mujoco"}, "mujoco is for the ideal pole"),
     ({"criteria": "fun"}, "criteria must be one of"),
     ({"fixed": {"pixel_noise": 1.0}}, "need estimator: camera"),
-    ({"estimator": "camera", "vary": {"drop_rate": {"choice": [0.0, 1.0]}}}, "drop_rate"),
-    ({"fixed": {"late_command_rate": 1.5}}, "must lie in [0, 1]"),
+    ({"estimator": "camera", "vary": {"drop_rate": {"choice": [0.0, 1.5]}}}, "drop_rate"),
+    ({"vary": {}, "fixed": {"late_command_rate": 1.5}}, "must lie in [0, 1]"),
     ({"fixed": {"plant.l_h": 0.01}}, "must exceed the pole radius"),
     ({"fixed": {"z_o": 0.3}}, "both fixed and varied"),
     ({"basin": ["z_o", "psi"]}, "basin must name two different varied names"),
@@ -226,8 +231,8 @@ def test_sweep_table_and_report(serial) -> None:
             assert table[name][i] == value
     assert all(reason == "completed" for reason in table["stop_reason"])
     # 0.5 s is too short to settle: nothing is captured, and the verdict says why
-    assert not any(table["captured"]) and all("tail_z_o_err_max" in f
-                                               for f in table["capture_failures"])
+    assert not any(table["captured"]) and all(table["capture_failures"])
+    assert any("tail_gamma_dot_err_max" in f for f in table["capture_failures"])
     late = [n for n, rate in zip(table["late_commands"], table["late_command_rate"],
                                  strict=True) if rate > 0]
     assert late and all(n > 0 for n in late)

@@ -94,7 +94,8 @@ def _figure_rate(name: str, rates: list[tuple[str, int, int]], path: Path) -> No
     x = np.arange(len(rates))
     p = np.array([k / n if n else np.nan for _, n, k in rates])
     ci = np.array([wilson_interval(k, n) if n else (np.nan, np.nan) for _, n, k in rates])
-    ax.errorbar(x, p, yerr=[p - ci[:, 0], ci[:, 1] - p], fmt="o", capsize=4)
+    ax.errorbar(x, p, yerr=np.clip([p - ci[:, 0], ci[:, 1] - p], 0.0, None), fmt="o",
+                capsize=4)
     ax.set_xticks(x, [label for label, _, _ in rates], rotation=30, ha="right", fontsize=8)
     ax.set_ylim(-0.05, 1.05)
     ax.set_xlabel(name)

@@ -36,6 +36,7 @@ late_commands; error (the exception's text, when the trial raised: then stop_rea
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 import traceback
@@ -123,6 +124,17 @@ def _wrapper(rate: float, seed: int, counter: list) -> Callable[[Plant], Plant] 
     return wrap
 
 
+@functools.cache
+def nominal_controller() -> HoopController:
+    """The ideal pole's controller (Table I, `default`, gamma_dot_d = 4 pi r_p / l_h,
+    z_od = Z_OD), designed once per process: its step is a function of (t, q, nu) only,
+    so the trials share it (the periodic Riccati design is about 0.3 s of CPU)."""
+    nominal = Params.paper()
+    gamma_dot_d = paper_gamma_dot_d(nominal.r_p, nominal.l_h)
+    return HoopController(HoopPoleModel(nominal, "xy_rxry"),
+                          ControllerConfig.preset("default", gamma_dot_d, Z_OD))
+
+
 def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     """The ideal pole's run: (run, summary, verdict keywords)."""
     init, camera_fields, changes, rate = _split(d.values)
@@ -131,10 +143,10 @@ def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     if "pole_mass" in changes:
         changes["m_p"] = changes.pop("pole_mass")
     true = nominal.with_changes(**changes)
-    model = HoopPoleModel(nominal, "xy_rxry")
+    controller = nominal_controller()
+    model = controller.model
     plant_model = HoopPoleModel(true, "xy_rxry") if changes else model
-    gamma_dot_d = paper_gamma_dot_d(nominal.r_p, nominal.l_h)
-    controller = HoopController(model, ControllerConfig.preset("default", gamma_dot_d, Z_OD))
+    gamma_dot_d = controller.config.backstepping.gamma_dot_d
     timing = LoopTiming()
     q0, nu0 = initial_state(plant_model, init)
     estimator = make_loop_estimator(spec.estimator, model, timing.control_period,
@@ -203,7 +215,8 @@ def run_trial(spec: SweepSpec, index: int) -> dict:
            "vision_failures": "; ".join(vision),
            "stop_reason": run.stop_reason,
            **_flat({k: v for k, v in verdict.items() if k != "captured"}, "verdict_"),
-           **_flat({k: v for k, v in summary.items() if k != "stop_reason"})}
+           **_flat({k: v for k, v in summary.items()
+                    if k not in ("stop_reason", "realtime_factor")})}
     row["error"] = ""
     row["wall_time"] = time.perf_counter() - started
     return row
