@@ -1,8 +1,8 @@
 # The camera study of docs/vision.md (formerly hoop-vision-sweep): the paper's start
-# (SPEC §4) on the camera estimator, drop_rate drawn per trial from its levels (the others at
-# the camera's defaults: 0.5 px, 10 ms, no drops), each trial with its own camera seed;
-# judged by the hoop objectives of SPEC §7.5 (criteria vision). The report's rate per
-# level is the fraction of seeds meeting the objectives there.
+# (SPEC §4) on the camera estimator; drop_rate drawn per trial from levels around its limit,
+# the other camera settings at their defaults (0.5 px, 10 ms, no drops); each trial has
+# its own camera seed (noise and drops). Judged by the hoop objectives of SPEC §7.5
+# (criteria vision): the report's rate per level is the fraction of seeds meeting them.
 name: vision-drop_rate
 plant: ideal
 physics: model
@@ -11,5 +11,5 @@ duration: 30.0
 trials: 100
 seed: 1
 vary:
-  drop_rate: {choice: [0.0, 0.2, 0.4, 0.6, 0.8]}
+  drop_rate: {choice: [0.2, 0.4, 0.6, 0.8]}
 criteria: vision

@@ -46,12 +46,12 @@ def write_spec(path: Path, **changes: object) -> Path:
 
 
 def physics(table) -> dict:
-    """The table without its wall-clock times, NaN as the text "nan" (comparable)."""
+    """The table without its CPU and wall-clock times, NaN as the text "nan" (comparable)."""
     def same(value: object) -> object:
         return "nan" if isinstance(value, float) and math.isnan(value) else value
 
     return {k: [same(v) for v in values] for k, values in table.to_pydict().items()
-            if k != "wall_time"}
+            if k not in ("cpu_time", "wall_time")}
 
 
 @pytest.fixture(scope="module")

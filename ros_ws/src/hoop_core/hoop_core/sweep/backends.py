@@ -15,7 +15,8 @@ again the trial's row records the error (`trial.error_row`) and the sweep goes o
 - ray: `ray.init(address=...)` joins a running cluster (`ray start --head` on the head
   node, `ray start --address HEAD:6379` on the others), without an address a local
   runtime of `jobs` CPUs; one `ray.remote(max_retries=1)` task per trial (Ray retries a
-  task whose worker died), one CPU each.
+  task whose worker died), one CPU each. A runtime already up in this process
+  (`ray.is_initialized()`) is used as it is and left running.
 """
 
 from __future__ import annotations
@@ -89,9 +90,10 @@ def run_ray(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
     """The trials `indices` as Ray tasks (module docstring)."""
     import ray
 
-    if address:
+    owned = not ray.is_initialized()  # else: the runtime this process started (a bench)
+    if owned and address:
         ray.init(address=address, log_to_driver=False)
-    else:
+    elif owned:
         ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
     try:
         task = ray.remote(num_cpus=1, max_retries=1)(safe_trial)
@@ -107,7 +109,8 @@ def run_ray(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
                     row = _died(spec, index, error)
                 yield index, row
     finally:
-        ray.shutdown()
+        if owned:
+            ray.shutdown()
 
 
 def run_trials(spec: SweepSpec, indices: Sequence[int], backend: str = "local",

@@ -8,7 +8,7 @@ end (`consolidate`) the rows of the final table and of the parts are merged, one
 trial index (the first kept), sorted by trial, with the columns in a fixed order
 (`column_order`), written atomically to `<out>/trials.parquet`, and the parts removed.
 The table is the same whatever the backend, the number of jobs or the order in which
-trials finished (only wall_time differs).
+trials finished (only cpu_time and wall_time differ).
 """
 
 from __future__ import annotations
@@ -25,12 +25,12 @@ TABLE = "trials.parquet"
 PARTS = "trials.parts"
 FIRST = ("trial",)
 HEAD = ("success", "captured", "stop_reason")
-LAST = ("error", "wall_time")
+LAST = ("error", "cpu_time", "wall_time")
 
 
 def column_order(columns: Iterable[str], value_names: Sequence[str]) -> list[str]:
     """trial, the spec's value names, success / captured / stop_reason, the other columns
-    sorted, error, wall_time (those present)."""
+    sorted, error, cpu_time, wall_time (those present)."""
     columns = list(dict.fromkeys(columns))
     fixed = (*FIRST, *value_names, *HEAD, *LAST)
     rest = sorted(c for c in columns if c not in fixed)

@@ -4,7 +4,7 @@ Draws: `numpy.random.SeedSequence([spec.seed, index])` spawns three streams, one
 spec's `vary` draws (in the sorted order of the names, so the YAML's order does not
 matter), one for the camera's noise and drops (`camera_seed`), one for the late
 commands. The row does not depend on the process, backend or order of the trials; only
-`wall_time` [s] does.
+`cpu_time` and `wall_time` [s] do.
 
 The loop is built as `hoop-offline` builds it on the ideal pole (`hoop_core.offline`:
 Table I, the `default` controller for gamma_dot_d = 4 pi r_p / l_h and z_od = 0.3 m,
@@ -30,13 +30,15 @@ its tail and contact figures too); vision_failures (criteria vision); stop_reaso
 summary metrics of `report.metrics.summarize` (lists spread into name_0, name_1, ...;
 None as NaN); with the camera its estimation RMS (`est_<name>`), frame counters;
 late_commands; error (the exception's text, when the trial raised: then stop_reason is
-"error: ..." and success False); wall_time [s].
+"error: ..." and success False); cpu_time [s] (this process's CPU time in the trial,
+including a first design of the shared controller) and wall_time [s].
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import math
 import time
 import traceback
@@ -185,6 +187,8 @@ def _arm(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     scenario = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
     start = scenario.initial_state(HoopPoleModel(scenario.params, "xy_rxry"), init)
     late: list[LateCommandPlant] = []
+    # the shaping logs its first saturation; the row counts them (saturated_periods)
+    logging.getLogger("hoop_core.arm.inertia_shaping").setLevel(logging.ERROR)
     arm_run = run_arm_closed_loop(scenario, spec.duration, start, estimator=spec.estimator,
                                   camera=CameraConfig(**camera_fields), seed=d.camera_seed,
                                   plant_changes=changes or None,
@@ -203,7 +207,7 @@ def _arm(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
 def run_trial(spec: SweepSpec, index: int) -> dict:
     """Trial `index` of `spec`: its row (module docstring); raises what the loop raises
     (`safe_trial` records it)."""
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     d = draw(spec, index)
     run, summary, targets = (_arm if spec.plant == "talos_arm" else _ideal)(spec, d)
     verdict = capture_verdict(run, spec.duration, **targets)
@@ -218,6 +222,7 @@ def run_trial(spec: SweepSpec, index: int) -> dict:
            **_flat({k: v for k, v in summary.items()
                     if k not in ("stop_reason", "realtime_factor")})}
     row["error"] = ""
+    row["cpu_time"] = time.process_time() - cpu
     row["wall_time"] = time.perf_counter() - started
     return row
 

@@ -1,0 +1,130 @@
+"""hoop-sweep's throughput (issue #15): trials per CPU-second on the ideal pole and on
+TALOS's arm, the speed-up of 2 jobs over 1 on the local backend and on a local Ray
+runtime, and Ray's overhead per trial.
+
+- Trials per CPU-second: `--trials` trials of `--duration` s run one after the other in
+  this process (`run_trial`), from the rows' `cpu_time` (the ideal pole's controller is
+  designed once per process, the first trial's design included). On the arm, from the
+  launch set (it stops at a joint limit within 0.1 s) and from its steady orbit (the
+  trials run their whole duration).
+- Speed-up: wall time of the same trials through `backends.run_trials` with 1 and with
+  2 jobs (local: in-process vs a 2-worker spawned pool, its start-up included; ray: a
+  local runtime of 1 and of 2 CPUs, `ray.init` timed apart and excluded).
+- Ray's overhead per trial: (ray wall - local wall) / trials at 1 and 2 CPUs, and as a
+  fraction of the mean in-process trial.
+
+The machine is shared: the load average (`os.getloadavg`) is printed before and after,
+and wall-time figures are only as good as the load allows.
+
+Run: nice -n 10 .venv/bin/python bench/bench_sweep.py [--trials 12] [--duration 10]
+     [--arm-trials 3] [--arm-duration 2] [--no-ray]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+from hoop_core.sweep.backends import run_trials
+from hoop_core.sweep.spec import parse_spec
+from hoop_core.sweep.trial import run_trial
+
+
+def spec_of(plant: str, duration: float, trials: int, fixed: dict | None = None):
+    """The benchmark's spec: SPEC §8's launch coordinates z_o and gamma_dot varied."""
+    return parse_spec({"name": f"bench-{plant}", "plant": plant, "duration": duration,
+                       "trials": trials, "seed": 3, "criteria": "capture",
+                       "fixed": fixed or {},
+                       "vary": {"z_o": {"uniform": [0.22, 0.33]},
+                                "gamma_dot": {"uniform": [0.837758, 1.256637]}}})
+
+
+def arm_orbit_fixed() -> dict:
+    """The arm scenario's steady orbit (`steady_orbit_state`) as fixed initial values
+    but z_o and gamma_dot (drawn): trials that run their whole duration on the arm
+    (from the launch set the arm stops at a joint limit within 0.1 s)."""
+    from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
+    from hoop_core.model import HoopPoleModel
+    from hoop_core.scenario import state_names
+
+    scenario = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+    q, nu = steady_orbit_state(scenario)
+    names = state_names(HoopPoleModel(scenario.params, "xy_rxry"))
+    values = dict(zip(names, [*q, *nu], strict=True))
+    return {k: float(v) for k, v in values.items() if k not in ("z_o", "gamma_dot")}
+
+
+def cpu_rate(spec) -> str:
+    """Trials per CPU-second in this process (each trial's cpu_time), and how many ran
+    their whole duration."""
+    rows = [run_trial(spec, i) for i in range(spec.trials)]
+    cpu = sum(r["cpu_time"] for r in rows)
+    done = sum(r["stop_reason"] == "completed" for r in rows)
+    return (f"{spec.trials / cpu:.3f} trials per CPU-s ({cpu / spec.trials:.3f} CPU-s per "
+            f"{spec.duration:g} s trial, {spec.duration * spec.trials / cpu:.1f} sim-s per "
+            f"CPU-s; {done}/{spec.trials} ran their whole duration)")
+
+
+def wall(spec, backend: str, jobs: int) -> float:
+    """Wall time [s] of the spec's trials on the backend with `jobs` (a Ray runtime
+    already up is used)."""
+    started = time.perf_counter()
+    for _ in run_trials(spec, list(range(spec.trials)), backend, jobs):
+        pass
+    return time.perf_counter() - started
+
+
+def ray_wall(spec, cpus: int) -> tuple[float, float]:
+    """(ray.init time, wall time of the trials) on a local runtime of `cpus` CPUs."""
+    import ray
+
+    started = time.perf_counter()
+    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    init = time.perf_counter() - started
+    try:
+        return init, wall(spec, "ray", cpus)
+    finally:
+        ray.shutdown()
+
+
+def load() -> str:
+    return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--trials", type=int, default=12)
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--arm-trials", type=int, default=3)
+    parser.add_argument("--arm-duration", type=float, default=2.0)
+    parser.add_argument("--no-ray", action="store_true")
+    args = parser.parse_args()
+    print(f"before: {load()}; {os.cpu_count()} CPUs")
+    ideal = spec_of("ideal", args.duration, args.trials)
+    print(f"ideal pole, launch set: {cpu_rate(ideal)}")
+    if args.arm_trials:
+        launch = spec_of("talos_arm", args.arm_duration, args.arm_trials)
+        print(f"TALOS arm, launch set: {cpu_rate(launch)}")
+        orbit = spec_of("talos_arm", args.arm_duration, args.arm_trials, arm_orbit_fixed())
+        print(f"TALOS arm, from its steady orbit: {cpu_rate(orbit)}")
+    local1 = wall(ideal, "local", 1)
+    local2 = wall(ideal, "local", 2)
+    print(f"local, {ideal.trials} ideal trials: 1 job {local1:.2f} s, 2 jobs {local2:.2f} s "
+          f"(pool start-up included), speed-up {local1 / local2:.2f}x ({load()})")
+    if not args.no_ray:
+        init1, ray1 = ray_wall(ideal, 1)
+        init2, ray2 = ray_wall(ideal, 2)
+        per_trial = local1 / ideal.trials
+        print(f"ray, local runtime (ray.init {init1:.2f} s and {init2:.2f} s, excluded): "
+              f"1 CPU {ray1:.2f} s, 2 CPUs {ray2:.2f} s, speed-up {ray1 / ray2:.2f}x; "
+              f"overhead per trial vs local: 1 CPU {(ray1 - local1) / ideal.trials * 1e3:.0f} "
+              f"ms ({(ray1 - local1) / ideal.trials / per_trial:.1%} of a trial), 2 CPUs "
+              f"{(ray2 - local2) / ideal.trials * 1e3:.0f} ms "
+              f"({(ray2 - local2) / ideal.trials / per_trial:.1%}) ({load()})")
+    print(f"after: {load()}")
+
+
+if __name__ == "__main__":
+    main()
