@@ -32,18 +32,19 @@ from hoop_core.sweep.trial import run_trial
 
 
 def spec_of(plant: str, duration: float, trials: int, fixed: dict | None = None):
-    """The benchmark's spec: SPEC §8's launch coordinates z_o and gamma_dot varied."""
+    """The benchmark's spec: SPEC §8's launch coordinates z_o and gamma_dot varied, or
+    every initial value `fixed`."""
+    vary = {} if fixed else {"z_o": {"uniform": [0.22, 0.33]},
+                             "gamma_dot": {"uniform": [0.837758, 1.256637]}}
     return parse_spec({"name": f"bench-{plant}", "plant": plant, "duration": duration,
                        "trials": trials, "seed": 3, "criteria": "capture",
-                       "fixed": fixed or {},
-                       "vary": {"z_o": {"uniform": [0.22, 0.33]},
-                                "gamma_dot": {"uniform": [0.837758, 1.256637]}}})
+                       "fixed": fixed or {}, "vary": vary})
 
 
 def arm_orbit_fixed() -> dict:
-    """The arm scenario's steady orbit (`steady_orbit_state`) as fixed initial values
-    but z_o and gamma_dot (drawn): trials that run their whole duration on the arm
-    (from the launch set the arm stops at a joint limit within 0.1 s)."""
+    """The arm scenario's steady orbit (`steady_orbit_state`) as fixed initial values:
+    trials that run their whole duration on the arm (from the launch set the arm stops
+    at a joint limit within 0.1 s)."""
     from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
     from hoop_core.model import HoopPoleModel
     from hoop_core.scenario import state_names
@@ -52,7 +53,7 @@ def arm_orbit_fixed() -> dict:
     q, nu = steady_orbit_state(scenario)
     names = state_names(HoopPoleModel(scenario.params, "xy_rxry"))
     values = dict(zip(names, [*q, *nu], strict=True))
-    return {k: float(v) for k, v in values.items() if k not in ("z_o", "gamma_dot")}
+    return {k: float(v) for k, v in values.items()}
 
 
 def cpu_rate(spec) -> str:

@@ -88,6 +88,8 @@ def serial(tmp_path_factory) -> tuple[Path, dict]:
     ({"fixed": {"plant.l_h": 0.01}}, "must exceed the pole radius"),
     ({"fixed": {"z_o": 0.3}}, "both fixed and varied"),
     ({"basin": ["z_o", "psi"]}, "basin must name two different varied names"),
+    ({"plant": "talos_arm", "fixed": {"plant.friction": 0.3}}, "not supported on talos_arm"),
+    ({"estimator": "camera", "fixed": {"plant.l_h": 0.31}}, "not supported with estimator"),
 ])
 def test_bad_specs_are_refused_before_any_trial(tmp_path, capsys, changes, message) -> None:
     """A malformed spec: ValueError with the reason; the CLI exits 2 naming it and writes
@@ -353,3 +355,30 @@ def test_shipped_specs_are_valid() -> None:
     for path in specs:
         load_spec(path)
 
+
+
+def test_plant_friction_is_the_contacts_coefficient(monkeypatch) -> None:
+    """plant.friction: on the model plant the verdict's friction-ratio bound (the same run
+    judged against a tiny coefficient instead of the nominal 0.5); in MuJoCo the contact's sliding
+    friction of the scene."""
+    base = {**SPEC, "duration": 0.3, "vary": {}}
+    nominal = run_trial(parse_spec({**base, "fixed": {}}), 0)
+    tiny = run_trial(parse_spec({**base, "fixed": {"plant.friction": 1e-4}}), 0)
+    assert "> 0.0001" not in nominal["capture_failures"]
+    assert "> 0.0001" in tiny["capture_failures"] and "friction ratio" in tiny[
+        "capture_failures"]
+    assert tiny["verdict_contact_friction_ratio_max"] == nominal[
+        "verdict_contact_friction_ratio_max"] > 1e-4  # the same run, judged otherwise
+    from hoop_core.contact_world import plant as mujoco_plant
+
+    seen = {}
+    original = mujoco_plant.MujocoPlant.__init__
+
+    def spy(self, params, pole_dofs="xy_rxry", config=None, **kwargs):
+        seen["config"] = config
+        original(self, params, pole_dofs, config, **kwargs)
+
+    monkeypatch.setattr(mujoco_plant.MujocoPlant, "__init__", spy)
+    row = run_trial(parse_spec({**base, "physics": "mujoco", "duration": 0.05,
+                                "fixed": {"plant.friction": 0.8}}), 0)
+    assert row["stop_reason"] == "completed" and seen["config"].friction == 0.8

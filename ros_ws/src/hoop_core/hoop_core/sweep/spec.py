@@ -229,9 +229,16 @@ def parse_spec(data: object) -> SweepSpec:
     for name, dist in vary.items():
         for value in dist.checked_values():
             check_value(name, value)
-    camera = [name for name in (*fixed, *vary) if name in CAMERA_NAMES]
+    given = (*fixed, *vary)
+    camera = [name for name in given if name in CAMERA_NAMES]
     if camera and estimator != "camera":
         raise ValueError(f"{', '.join(camera)} need estimator: camera (got {estimator})")
+    if plant == "talos_arm" and "plant.friction" in given:
+        raise ValueError("plant.friction is not supported on talos_arm: the arm's loop "
+                         "records no friction ratio to judge it by")
+    if estimator == "camera" and "plant.l_h" in given:
+        raise ValueError("plant.l_h is not supported with estimator: camera (the camera "
+                         "emulator would draw the controller's nominal ring)")
     basin = data.get("basin")
     if basin is not None:
         if (not isinstance(basin, (list, tuple)) or len(basin) != 2
