@@ -10,6 +10,10 @@ runtime, and Ray's overhead per trial.
 - Speed-up: wall time of the same trials through `backends.run_trials` with 1 and with
   2 jobs (local: in-process vs a 2-worker spawned pool, its start-up included; ray: a
   local runtime of 1 and of 2 CPUs, `ray.init` timed apart and excluded).
+- CPU accounting (local): CPU time of the sweep, this process and its waited-for
+  workers (`resource.getrusage`), against the trials' own: the pool's start-up cost and
+  the speed-up bound 2 x CPU(1 job) / CPU(2 jobs) that 2 idle cores would give, a
+  figure the shared machine's load does not distort.
 - Ray's overhead per trial: (ray wall - local wall) / trials at 1 and 2 CPUs, and as a
   fraction of the mean in-process trial.
 
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import time
 
 from hoop_core.sweep.backends import run_trials
@@ -67,13 +72,25 @@ def cpu_rate(spec) -> str:
             f"CPU-s; {done}/{spec.trials} ran their whole duration)")
 
 
+def cpu_now() -> float:
+    """CPU time [s] of this process and of its children waited for."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 def wall(spec, backend: str, jobs: int) -> float:
     """Wall time [s] of the spec's trials on the backend with `jobs` (a Ray runtime
     already up is used)."""
-    started = time.perf_counter()
-    for _ in run_trials(spec, list(range(spec.trials)), backend, jobs):
-        pass
-    return time.perf_counter() - started
+    return timed(spec, backend, jobs)[0]
+
+
+def timed(spec, backend: str, jobs: int) -> tuple[float, float, float]:
+    """(wall time [s], CPU time [s] of this process and its workers, the sum of the
+    trials' own cpu_time [s]) of the spec's trials (CPU: local backend only)."""
+    started, cpu = time.perf_counter(), cpu_now()
+    inside = sum(row["cpu_time"] for _, row in run_trials(spec, list(range(spec.trials)),
+                                                           backend, jobs))
+    return time.perf_counter() - started, cpu_now() - cpu, inside
 
 
 def ray_wall(spec, cpus: int) -> tuple[float, float]:
@@ -110,10 +127,14 @@ def main() -> None:
         print(f"TALOS arm, launch set: {cpu_rate(launch)}")
         orbit = spec_of("talos_arm", args.arm_duration, args.arm_trials, arm_orbit_fixed())
         print(f"TALOS arm, from its steady orbit: {cpu_rate(orbit)}")
-    local1 = wall(ideal, "local", 1)
-    local2 = wall(ideal, "local", 2)
+    local1, cpu1, _ = timed(ideal, "local", 1)
+    local2, cpu2, inside2 = timed(ideal, "local", 2)
     print(f"local, {ideal.trials} ideal trials: 1 job {local1:.2f} s, 2 jobs {local2:.2f} s "
           f"(pool start-up included), speed-up {local1 / local2:.2f}x ({load()})")
+    print(f"local CPU: 1 job {cpu1:.2f} CPU-s, 2 jobs {cpu2:.2f} CPU-s for the sweep (of "
+          f"which {inside2:.2f} inside the trials: the rest is the workers' start-up and "
+          f"imports); on 2 idle cores the 2 jobs would take at least {cpu2 / 2:.2f} s: "
+          f"speed-up bound {2 * cpu1 / cpu2:.2f}x")
     if not args.no_ray:
         init1, ray1 = ray_wall(ideal, 1)
         init2, ray2 = ray_wall(ideal, 2)

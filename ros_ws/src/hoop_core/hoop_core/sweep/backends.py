@@ -81,8 +81,10 @@ def run_local(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
                 for index in sorted(broken):
                     yield index, _retry_alone(fn, spec, index)
                 pool = _pool(jobs)
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)  # do not start the trials left
+        raise
+    pool.shutdown(wait=True)
 
 
 def run_ray(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
