@@ -4,15 +4,17 @@ Runs the spec's trials (`hoop_core.sweep.trial`) on a backend (`local`: a proces
 of --jobs workers on this machine, the default; `ray`: a Ray cluster given by --address,
 or a local Ray runtime of --jobs CPUs), stores each finished trial in <out>/trials.parquet
 as it goes (`hoop_core.sweep.store`), and writes <out>/report.md with its PNG figures.
---resume continues a stopped sweep in the same folder: only the missing trials run (the
-spec must be the one stored in <out>/spec.json, --trials may differ). A progress bar
-(done / total, rate, ETA) goes to stderr.
+Ctrl-C or SIGTERM stores the finished trials and exits 130; --resume continues a
+stopped sweep in the same folder: only the missing trials run (the spec must be the one
+stored in <out>/spec.json, --trials may differ). A progress bar (done / total, rate,
+ETA) goes to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -40,6 +42,10 @@ def _positive(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return value
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,6 +113,7 @@ def main(argv: Sequence[str] | None = None, fn: TrialFunction = run_trial) -> in
                desc=spec.name, file=sys.stderr, disable=args.quiet, dynamic_ncols=True)
     buffer: list[dict] = []
     last = time.monotonic()
+    signal.signal(signal.SIGTERM, _interrupt)  # a kill stores what is finished, as Ctrl-C
     try:
         for _, row in run_trials(spec, todo, args.backend, args.jobs, args.address, fn):
             buffer.append(row)

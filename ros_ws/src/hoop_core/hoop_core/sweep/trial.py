@@ -182,8 +182,7 @@ def _arm(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     from hoop_core.arm.closed_loop import run_arm_closed_loop
     from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
 
-    init, camera_fields, changes, rate = _split(d.values)
-    friction = changes.pop("friction", None)
+    init, camera_fields, changes, rate = _split(d.values)  # no plant.friction (spec)
     scenario = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
     start = scenario.initial_state(HoopPoleModel(scenario.params, "xy_rxry"), init)
     late: list[LateCommandPlant] = []
@@ -198,10 +197,8 @@ def _arm(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     summary["saturated_periods"] = arm_run.saturated_steps
     if spec.estimator == "camera":
         summary["est"] = estimation_summary(arm_run.run)
-    criteria = CaptureCriteria() if friction is None else CaptureCriteria(
-        friction_max=friction)
     return arm_run.run, summary, {"z_od": scenario.z_od, "gamma_dot_d": scenario.gamma_dot_d,
-                                  "criteria": criteria}
+                                  "criteria": CaptureCriteria()}
 
 
 def run_trial(spec: SweepSpec, index: int) -> dict:
