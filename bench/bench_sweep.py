@@ -14,8 +14,10 @@ runtime, and Ray's overhead per trial.
   workers (`resource.getrusage`), against the trials' own: the pool's start-up cost and
   the speed-up bound 2 x CPU(1 job) / CPU(2 jobs) that 2 idle cores would give, a
   figure the shared machine's load does not distort.
-- Ray's overhead per trial: (ray wall - local wall) / trials at 1 and 2 CPUs, and as a
-  fraction of the mean in-process trial.
+- Ray's overhead per trial: the wall time per no-op task (a trial function that does
+  nothing, after a warm-up task started the worker), against a trial's time; and
+  (ray wall - local wall) / trials at 1 and 2 CPUs, and as a fraction of the mean
+  in-process trial.
 
 The machine is shared: the load average (`os.getloadavg`) is printed before and after,
 and wall-time figures are only as good as the load allows.
@@ -93,15 +95,40 @@ def timed(spec, backend: str, jobs: int) -> tuple[float, float, float]:
     return time.perf_counter() - started, cpu_now() - cpu, inside
 
 
-def ray_wall(spec, cpus: int) -> tuple[float, float]:
-    """(ray.init time, wall time of the trials) on a local runtime of `cpus` CPUs."""
+def ray_start(cpus: int, attempts: int = 3) -> float:
+    """Start a local Ray runtime of `cpus` CPUs; its start-up time [s]. Ray 2.60 gives
+    its raylet 30 s (hard-coded) to register: on an overloaded machine that times out,
+    so try again."""
     import ray
 
-    started = time.perf_counter()
-    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
-    init = time.perf_counter() - started
+    for attempt in range(attempts):
+        started = time.perf_counter()
+        try:
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+            return time.perf_counter() - started
+        except Exception as error:  # noqa: BLE001 - Ray raises a bare Exception here
+            ray.shutdown()
+            print(f"ray.init attempt {attempt + 1}: {error}")
+    raise RuntimeError(f"no local Ray runtime after {attempts} attempts")
+
+
+def noop_trial(spec, index: int) -> dict:
+    """A trial that does nothing: what a Ray task costs beyond its trial."""
+    return {"trial": index, "cpu_time": 0.0}
+
+
+def ray_wall(spec, cpus: int, noop_tasks: int = 40) -> tuple[float, float, float]:
+    """(ray.init time, wall time of the trials, wall time per no-op task after a warm-up
+    one) on a local runtime of `cpus` CPUs."""
+    import ray
+
+    init = ray_start(cpus)
     try:
-        return init, wall(spec, "ray", cpus)
+        list(run_trials(spec, [0], "ray", cpus, fn=noop_trial))  # a worker up
+        started = time.perf_counter()
+        list(run_trials(spec, list(range(noop_tasks)), "ray", cpus, fn=noop_trial))
+        per_task = (time.perf_counter() - started) / noop_tasks
+        return init, wall(spec, "ray", cpus), per_task
     finally:
         ray.shutdown()
 
@@ -118,9 +145,20 @@ def main() -> None:
     parser.add_argument("--arm-trials", type=int, default=3)
     parser.add_argument("--arm-duration", type=float, default=2.0)
     parser.add_argument("--no-ray", action="store_true")
+    parser.add_argument("--ray-only", action="store_true", help="skip the CPU rates and "
+                                                                "local timings")
     args = parser.parse_args()
     print(f"before: {load()}; {os.cpu_count()} CPUs")
     ideal = spec_of("ideal", args.duration, args.trials)
+    timings = None if args.ray_only else local(ideal, args)
+    if not args.no_ray:
+        ray_part(ideal, timings)
+    print(f"after: {load()}")
+
+
+def local(ideal, args) -> tuple[float, float]:
+    """The CPU rates and the local backend's timings (printed); the wall times [s] of
+    the ideal trials with 1 and 2 jobs."""
     print(f"ideal pole, launch set: {cpu_rate(ideal)}")
     if args.arm_trials:
         launch = spec_of("talos_arm", args.arm_duration, args.arm_trials)
@@ -135,17 +173,25 @@ def main() -> None:
           f"which {inside2:.2f} inside the trials: the rest is the workers' start-up and "
           f"imports); on 2 idle cores the 2 jobs would take at least {cpu2 / 2:.2f} s: "
           f"speed-up bound {2 * cpu1 / cpu2:.2f}x")
-    if not args.no_ray:
-        init1, ray1 = ray_wall(ideal, 1)
-        init2, ray2 = ray_wall(ideal, 2)
-        per_trial = local1 / ideal.trials
-        print(f"ray, local runtime (ray.init {init1:.2f} s and {init2:.2f} s, excluded): "
-              f"1 CPU {ray1:.2f} s, 2 CPUs {ray2:.2f} s, speed-up {ray1 / ray2:.2f}x; "
-              f"overhead per trial vs local: 1 CPU {(ray1 - local1) / ideal.trials * 1e3:.0f} "
-              f"ms ({(ray1 - local1) / ideal.trials / per_trial:.1%} of a trial), 2 CPUs "
-              f"{(ray2 - local2) / ideal.trials * 1e3:.0f} ms "
-              f"({(ray2 - local2) / ideal.trials / per_trial:.1%}) ({load()})")
-    print(f"after: {load()}")
+    return local1, local2
+
+
+def ray_part(ideal, timings: tuple[float, float] | None) -> None:
+    """Ray's timings (printed), against the local wall times `timings` (1 and 2 jobs;
+    None: measured here)."""
+    local1, local2 = timings or (wall(ideal, "local", 1), wall(ideal, "local", 2))
+    init1, ray1, task1 = ray_wall(ideal, 1)
+    init2, ray2, task2 = ray_wall(ideal, 2)
+    per_trial = local1 / ideal.trials
+    print(f"ray, no-op tasks: {task1 * 1e3:.1f} ms per task on 1 CPU, {task2 * 1e3:.1f} "
+          f"ms on 2 CPUs; {task1 / per_trial:.2%} of this bench's trial (wall), "
+          f"{task1 / 2.9:.2%} of a 30 s ideal trial's 2.9 CPU-s ({load()})")
+    print(f"ray, local runtime (ray.init {init1:.2f} s and {init2:.2f} s, excluded): "
+          f"1 CPU {ray1:.2f} s, 2 CPUs {ray2:.2f} s, speed-up {ray1 / ray2:.2f}x; "
+          f"overhead per trial vs local: 1 CPU {(ray1 - local1) / ideal.trials * 1e3:.0f} "
+          f"ms ({(ray1 - local1) / ideal.trials / per_trial:.1%} of a trial), 2 CPUs "
+          f"{(ray2 - local2) / ideal.trials * 1e3:.0f} ms "
+          f"({(ray2 - local2) / ideal.trials / per_trial:.1%}) ({load()})")
 
 
 if __name__ == "__main__":
