@@ -33,7 +33,7 @@ import os
 import resource
 import time
 
-from hoop_core.sweep.backends import run_trials
+from hoop_core.sweep.backends import run_trials, start_local_ray
 from hoop_core.sweep.spec import parse_spec
 from hoop_core.sweep.trial import run_trial
 
@@ -95,21 +95,11 @@ def timed(spec, backend: str, jobs: int) -> tuple[float, float, float]:
     return time.perf_counter() - started, cpu_now() - cpu, inside
 
 
-def ray_start(cpus: int, attempts: int = 3) -> float:
-    """Start a local Ray runtime of `cpus` CPUs; its start-up time [s]. Ray 2.60 gives
-    its raylet 30 s (hard-coded) to register: on an overloaded machine that times out,
-    so try again."""
-    import ray
-
-    for attempt in range(attempts):
-        started = time.perf_counter()
-        try:
-            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
-            return time.perf_counter() - started
-        except Exception as error:  # noqa: BLE001 - Ray raises a bare Exception here
-            ray.shutdown()
-            print(f"ray.init attempt {attempt + 1}: {error}")
-    raise RuntimeError(f"no local Ray runtime after {attempts} attempts")
+def ray_start(cpus: int) -> float:
+    """Start a local Ray runtime of `cpus` CPUs (`start_local_ray`); its start-up [s]."""
+    started = time.perf_counter()
+    start_local_ray(cpus)
+    return time.perf_counter() - started
 
 
 def noop_trial(spec, index: int) -> dict:

@@ -87,6 +87,24 @@ def run_local(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
     pool.shutdown(wait=True)
 
 
+def start_local_ray(cpus: int, attempts: int = 3) -> None:
+    """Start a local Ray runtime of `cpus` CPUs. Ray 2.60 gives its raylet 30 s
+    (hard-coded) to register with the GCS; on an overloaded machine that times out (seen
+    at a load average of 15-20 on 2 cores), so up to `attempts` tries; RuntimeError
+    with the last error after that."""
+    import ray
+
+    for attempt in range(attempts):
+        try:
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+            return
+        except Exception as error:  # noqa: BLE001 - Ray raises a bare Exception here
+            ray.shutdown()
+            if attempt == attempts - 1:
+                raise RuntimeError(f"no local Ray runtime after {attempts} attempts: "
+                                   f"{error}") from error
+
+
 def run_ray(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
             address: str | None = None, fn: TrialFunction = run_trial) -> Finished:
     """The trials `indices` as Ray tasks (module docstring)."""
@@ -96,7 +114,7 @@ def run_ray(spec: SweepSpec, indices: Sequence[int], jobs: int = 1,
     if owned and address:
         ray.init(address=address, log_to_driver=False)
     elif owned:
-        ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+        start_local_ray(jobs)
     try:
         task = ray.remote(num_cpus=1, max_retries=1)(safe_trial)
         spec_ref = ray.put(spec)

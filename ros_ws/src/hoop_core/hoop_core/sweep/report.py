@@ -79,6 +79,8 @@ def _reason_kind(reason: str) -> str:
 
 
 def _cell(value: object) -> str:
+    if value is None or value == "":
+        return "-"
     if isinstance(value, float):
         return "-" if math.isnan(value) else f"{value:.4g}"
     return str(value).replace("|", "\\|")
