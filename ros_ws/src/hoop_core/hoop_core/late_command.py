@@ -75,21 +75,26 @@ class LateCommandPlant:
     """A plant (anything with reset(q, nu) and advance(u, duration), e.g.
     `hoop_core.plant.ModelPlant` or TALOS's `ArmTorquePlant`) whose commands come late
     with probability `rate` per tick, independently (numpy default_rng(seed), restarted
-    at each reset): a late tick applies `late_command(policy, ...)` instead of its u,
-    which is recorded in the history afterwards (it came after its tick), as hoop_sim
-    does in real time. Every other attribute is the wrapped plant's. `late_ticks` counts
-    the late ticks since the reset, `advances` the ticks."""
+    at each reset, one draw per tick): a late tick applies `late_command(policy, ...)`
+    instead of its u, which is recorded in the history afterwards (it came after its
+    tick), as hoop_sim does in real time. `acceleration(u)` (where the wrapped plant has
+    one: the model's contact force of the loop) is under the command the tick applies.
+    Every other attribute is the wrapped plant's. `late_ticks` counts the late ticks
+    since the reset, `advances` the ticks."""
 
     def __init__(self, plant: Any, rate: float, seed: int = 0,
                  policy: str = DEFAULT_LATE_POLICY) -> None:
         if not 0.0 <= rate <= 1.0:
             raise ValueError(f"late-command rate must be in [0, 1], got {rate}")
         self.plant, self.rate, self.seed, self.policy = plant, rate, seed, check_policy(policy)
+        if hasattr(plant, "acceleration"):
+            self.acceleration = self._acceleration
         self._start()
 
     def _start(self) -> None:
         self._rng = np.random.default_rng(self.seed)
         self._history: CommandHistory | None = None
+        self._late: bool | None = None  # this tick's draw, once made
         self.late_ticks = 0
         self.advances = 0
 
@@ -101,17 +106,26 @@ class LateCommandPlant:
         self._start()
         return self.plant.reset(*args, **kwargs)
 
-    def advance(self, u: np.ndarray, duration: float) -> Any:
-        """Advance the wrapped plant over one tick with u, or the late-command rule."""
+    def applied_command(self, u: np.ndarray) -> np.ndarray:
+        """The command this tick applies for the controller's u: u, or the late-command
+        rule's when this tick's draw says late."""
         u = np.asarray(u, dtype=float)
         if self._history is None:  # before the first command: the plant held nothing
             applied = getattr(self.plant, "applied", None)
             self._history = CommandHistory(np.zeros_like(u) if applied is None else applied)
-        k = self.advances
+        if self._late is None:
+            self._late = bool(self._rng.random() < self.rate)
+        return late_command(self.policy, self._history, self.advances) if self._late else u
+
+    def _acceleration(self, u: np.ndarray) -> np.ndarray:
+        """The wrapped plant's acceleration under the command this tick applies."""
+        return self.plant.acceleration(self.applied_command(u))
+
+    def advance(self, u: np.ndarray, duration: float) -> Any:
+        """Advance the wrapped plant over one tick with u, or the late-command rule."""
+        applied = self.applied_command(u)
+        self.late_ticks += self._late
+        self._history.add(self.advances, check_vector(u, np.size(u), "u"))
         self.advances += 1
-        applied = u
-        if self._rng.random() < self.rate:
-            self.late_ticks += 1
-            applied = late_command(self.policy, self._history, k)
-        self._history.add(k, check_vector(u, u.size, "u"))
+        self._late = None
         return self.plant.advance(applied, duration)

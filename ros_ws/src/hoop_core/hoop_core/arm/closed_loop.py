@@ -17,7 +17,7 @@ limits, or a controller its own.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,21 +38,31 @@ from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
 from hoop_core.late_command import DEFAULT_LATE_POLICY, LateCommandPlant
+from hoop_core.model import HoopPoleModel
 from hoop_core.report.metrics import summarize
 from hoop_core.vision.sensor import CameraConfig
 
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
-                   pole_mass: float = 0.5, shaping: str = DEFAULT_SHAPING
+                   pole_mass: float = 0.5, shaping: str = DEFAULT_SHAPING,
+                   plant_changes: Mapping[str, float] | None = None
                    ) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
     contact at the scenario's z_od; the named shaping with lookahead half a control
-    period: `ArmSetup`) and the scenario's controller on its xy_rxry model."""
+    period: `ArmSetup`) and the scenario's controller on its xy_rxry model.
+    plant_changes: a model mismatch, the plant's hoop parameters (`Params` names m_h, l_h,
+    r_h) and real pole mass (`pole_mass` [kg]) changed while the controller and the
+    shaping keep the nominal ones."""
     setup = ArmSetup(scenario, grasp, pole_mass, shaping)
+    changes = dict(plant_changes or {})
+    true_mass = changes.pop("pole_mass", pole_mass)
     timing = scenario.timing
-    plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()), timing.plant_dt,
-                     timing.method)
-    return plant, HoopController(plant.model, scenario.controller_config())
+    shaping = setup.make_shaping(setup.make_arm())
+    arm = None if true_mass == pole_mass else ArmSetup(scenario, grasp, true_mass).make_arm()
+    plant = ArmPlant(scenario.params.with_changes(**changes), shaping, timing.plant_dt,
+                     timing.method, arm)
+    model = plant.model if not plant_changes else HoopPoleModel(scenario.params, "xy_rxry")
+    return plant, HoopController(model, scenario.controller_config())
 
 
 @dataclass(frozen=True)
@@ -149,6 +159,7 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         estimator: str = "truth_samples", camera: CameraConfig | None = None,
                         seed: int = 0, handover: bool = True,
                         shaping: str = DEFAULT_SHAPING,
+                        plant_changes: Mapping[str, float] | None = None,
                         late_command_rate: float = 0.0, late_seed: int = 0,
                         late_policy: str = DEFAULT_LATE_POLICY) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
@@ -159,13 +170,14 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
     before t = 0; without it the arm is held at u = 0 until two frames are in, which
     throws it off its orbit, docs/arm.md); shaping: the arm's torque layer
-    (`arm_mode.SHAPINGS`). late_command_rate > 0: the joint torques of a tick come late
-    with that probability (seeded by late_seed) and the torque plant applies
+    (`arm_mode.SHAPINGS`); plant_changes: the plant's parameter changes
+    (`build_arm_loop`). late_command_rate > 0: the joint torques of a tick come late with
+    that probability (seeded by late_seed) and the torque plant applies
     `hoop_core.late_command.late_command(late_policy, ...)` instead, as hoop_sim does in
     real time (`LateCommandPlant` around the torque plant)."""
     if isinstance(scenario, str):
         scenario = ArmSetup.named(scenario, grasp, pole_mass, shaping).scenario
-    plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping)
+    plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping, plant_changes)
     if late_command_rate > 0.0:
         plant.torque_plant = LateCommandPlant(plant.torque_plant, late_command_rate, late_seed,
                                               late_policy)
@@ -179,7 +191,7 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
         q = plant.state[0]
         return (*plant.coupled.hoop_pose_world(q), *plant.coupled.pole_pose_world(q))
 
-    hoop = make_loop_estimator(estimator, plant.model, timing.control_period,
+    hoop = make_loop_estimator(estimator, controller.model, timing.control_period,
                                timing.ticks_per_frame, camera, seed, prior, true_poses)
     run = run_closed_loop(plant, controller, q0, nu0, duration, timing, progress,
                           record_contact=False, estimator=hoop)
