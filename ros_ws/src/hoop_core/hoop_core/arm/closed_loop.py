@@ -33,7 +33,7 @@ from hoop_core.arm.feasibility import (
 from hoop_core.arm.plant import ArmLog, ArmPlant
 from hoop_core.arm.talos import TalosArm
 from hoop_core.closed_loop import run_closed_loop
-from hoop_core.control.controller import HoopController
+from hoop_core.control.controller import ControllerConfig, HoopController
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
@@ -42,15 +42,17 @@ from hoop_core.vision.sensor import CameraConfig
 
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
-                   pole_mass: float = 0.5) -> tuple[ArmPlant, HoopController]:
+                   pole_mass: float = 0.5, controller_config: ControllerConfig | None = None
+                   ) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
     contact at the scenario's z_od; shaping with lookahead half a control period:
-    `ArmSetup`) and the scenario's controller on its xy_rxry model."""
+    `ArmSetup`) and the controller on its xy_rxry model (`controller_config`, default the
+    scenario's `ArmScenario.controller_config`)."""
     setup = ArmSetup(scenario, grasp, pole_mass)
     timing = scenario.timing
     plant = ArmPlant(scenario.params, setup.make_shaping(setup.make_arm()), timing.plant_dt,
                      timing.method)
-    return plant, HoopController(plant.model, scenario.controller_config())
+    return plant, HoopController(plant.model, controller_config or scenario.controller_config())
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,8 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         grasp: str = DEFAULT_GRASP, pole_mass: float = 0.5,
                         progress: Callable[[float], None] | None = None,
                         estimator: str = "truth_samples", camera: CameraConfig | None = None,
-                        seed: int = 0, handover: bool = True) -> ArmLoopRun:
+                        seed: int = 0, handover: bool = True,
+                        controller_config: ControllerConfig | None = None) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -147,10 +150,11 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     handover: the camera estimator starts from the start's hoop state
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
     before t = 0; without it the arm is held at u = 0 until two frames are in, which
-    throws it off its orbit, docs/arm.md)."""
+    throws it off its orbit, docs/arm.md); controller_config: the hoop controller's
+    (default the scenario's)."""
     if isinstance(scenario, str):
         scenario = ArmSetup.named(scenario, grasp, pole_mass).scenario
-    plant, controller = build_arm_loop(scenario, grasp, pole_mass)
+    plant, controller = build_arm_loop(scenario, grasp, pole_mass, controller_config)
     q0, nu0 = start if start is not None else steady_orbit_state(scenario)
     timing = scenario.timing
     prior = handover_prior(q0[:5], nu0[:2]) if handover else None

@@ -15,7 +15,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hoop_core.control.backstepping import BacksteppingGains, backstepping_law
-from hoop_core.control.npfl import npfl_u_p, pole_input, projector, reduce_hoop_dynamics
+from hoop_core.control.capture import CaptureConfig, ContactGuard, ReferenceGovernor
+from hoop_core.control.npfl import (
+    npfl_u_p,
+    pole_input,
+    projector,
+    reduce_hoop_dynamics,
+    solve_spd,
+)
 from hoop_core.control.pole_lqr import PoleLqrDesign, PoleStabilizer
 from hoop_core.model import HoopPoleModel
 
@@ -29,12 +36,15 @@ def paper_gamma_dot_d(r_p: float, l_h: float) -> float:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """All the controller's choices. `nullspace=False` gives plain NPFL (u_q = 0)."""
+    """All the controller's choices. `nullspace=False` gives plain NPFL (u_q = 0);
+    capture: the capture strategy (`control.capture`: reference governor and contact
+    guard), None for the law alone."""
 
     backstepping: BacksteppingGains
     lqr: PoleLqrDesign = field(default_factory=PoleLqrDesign)
     nullspace: bool = True
     variant: str = "default"
+    capture: CaptureConfig | None = None
 
     @classmethod
     def preset(cls, variant: str, gamma_dot_d: float, z_od: float = 0.3) -> ControllerConfig:
@@ -85,6 +95,11 @@ class HoopController:
             if config.nullspace
             else None
         )
+        capture = config.capture
+        self.governor = (None if capture is None
+                         else ReferenceGovernor(gains.gamma_dot_d, gains.z_od, capture))
+        self.guard = (None if capture is None or not capture.guard
+                      else ContactGuard(model, capture))
 
     def step(self, t: float, q: np.ndarray, nu: np.ndarray) -> ControlOutput:
         """The input at time t [s] for the state (q, nu); raises HoopControlDomainError when
@@ -92,7 +107,11 @@ class HoopController:
         M_h, c_h, T_h, M_p, c_p = self.model.terms(q, nu)
         proj = projector(T_h)
         reduced = reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p)
-        hoop = backstepping_law(q[:5], nu[:2], self.config.backstepping, self.model.params.l_h)
+        gains = self.config.backstepping
+        if self.governor is not None:
+            gamma_dot_ref, z_ref = self.governor.update(t, nu.item(0), q.item(2))
+            gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref)
+        hoop = backstepping_law(q[:5], nu[:2], gains, self.model.params.l_h)
         u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
         if self.stabilizer is None:
             u_q = np.zeros(self.model.m)
@@ -100,4 +119,14 @@ class HoopController:
             x = np.concatenate([q[5:], nu[2:]])
             u_q = self.stabilizer.u_q(x, t, q.item(3))  # (44)
         u = pole_input(M_p, proj, u_p, u_q)  # (10)
-        return ControlOutput(u=u, v_p=hoop.v_p, u_p=u_p, u_q=u_q, xi=hoop.xi, eta=hoop.eta)
+        v_p = hoop.v_p
+        if self.guard is not None:
+            guarded = self.guard.apply(q, nu, u)
+            if guarded.active:
+                # The parts of the applied u: qh_dd it gives (11), u_p (14) for that
+                # qh_dd and u_q, so that (10) holds for them.
+                u = guarded.u
+                a = solve_spd(M_p, u)
+                v_p = -np.linalg.solve(reduced.M_r, reduced.c_r + T_h.dot(a))
+                u_p, u_q = proj.P_h.dot(a), proj.Q_h.dot(a)
+        return ControlOutput(u=u, v_p=v_p, u_p=u_p, u_q=u_q, xi=hoop.xi, eta=hoop.eta)

@@ -1,0 +1,210 @@
+"""Capture (issue #14, SPEC §8): bring a hand-launched hoop onto the orbit with a contact
+that only pushes.
+
+Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
+
+- `ReferenceGovernor`: the backstepping law's targets (gamma_dot_d, z_od of (16)-(18))
+  start at the launch state and move towards the orbit's at bounded rates, so that the
+  law's error terms, and with them the accelerations it asks, stay small. The reference
+  moves monotonically and never passes its target.
+- `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
+  is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
+  u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
+  would make the contact pull (normal force below `normal_min`) or need more friction than
+  `friction_max` (|F_t| / F_n, the cone replaced by an inscribed polygon), the guard
+  applies the nearest u inside these bounds: a small QP (proxsuite), the distance
+  measured on the accelerations it changes (the hoop's, weighted by `hoop_weight`, and
+  the pole's). A slack keeps the QP feasible when no u satisfies the bounds.
+
+Units: SI (rad/s, rad/s^2, m, N); u in the model's pole coordinates (forces [N], torques
+[N m]).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import proxsuite
+
+from hoop_core.model import HoopPoleModel
+
+
+@dataclass(frozen=True)
+class CaptureConfig:
+    """The capture strategy's settings.
+
+    gamma_dot_rate [rad/s^2]: how fast the governor moves gamma_dot's reference from the
+    launch rate to gamma_dot_d; z_rate [m/s]: the same for the height's reference (None:
+    the target at once, the law's saturated xi_1 limits the climb);
+    guard: apply the contact guard; normal_min [N]: the least normal force it keeps;
+    friction_max: the largest friction ratio |F_t| / F_n it allows; facets: sides of the
+    polygon inscribed in the friction cone; hoop_weight: weight of the hoop's
+    accelerations against the pole's in the guard's distance; slack_weight: the penalty
+    on violating the bounds when they cannot all be met.
+    """
+
+    gamma_dot_rate: float = 0.5
+    z_rate: float | None = None
+    guard: bool = True
+    normal_min: float = 0.7
+    friction_max: float = 0.42
+    facets: int = 8
+    hoop_weight: float = 100.0
+    slack_weight: float = 1e6
+
+    def __post_init__(self) -> None:
+        for name in ("gamma_dot_rate", "normal_min", "friction_max", "hoop_weight",
+                     "slack_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"capture {name} must be positive and finite, got {value}")
+        if self.z_rate is not None and not (math.isfinite(self.z_rate) and self.z_rate > 0.0):
+            raise ValueError(f"capture z_rate must be positive or None, got {self.z_rate}")
+        if self.facets < 3:
+            raise ValueError(f"capture facets must be at least 3, got {self.facets}")
+
+
+def _towards(value: float, target: float, step: float) -> float:
+    """value moved towards target by at most step (>= 0), never past it."""
+    if value < target:
+        return min(value + step, target)
+    return max(value - step, target)
+
+
+class ReferenceGovernor:
+    """The backstepping law's moving targets (module docstring).
+
+    The first `update` starts the references at the measured gamma_dot [rad/s] and z_o [m];
+    each later one moves them towards (gamma_dot_d, z_od) by rate times the time since
+    the previous update.
+    """
+
+    def __init__(self, gamma_dot_d: float, z_od: float, config: CaptureConfig) -> None:
+        self.gamma_dot_d = gamma_dot_d
+        self.z_od = z_od
+        self.config = config
+        self.gamma_dot_ref = math.nan
+        self.z_ref = math.nan
+        self._t = math.nan
+
+    def reset(self) -> None:
+        """Forget the references: the next update starts them afresh."""
+        self.gamma_dot_ref = self.z_ref = self._t = math.nan
+
+    @property
+    def settled(self) -> bool:
+        """True once both references have reached their targets."""
+        return self.gamma_dot_ref == self.gamma_dot_d and self.z_ref == self.z_od
+
+    def update(self, t: float, gamma_dot: float, z_o: float) -> tuple[float, float]:
+        """(gamma_dot reference [rad/s], z_o reference [m]) at time t [s], given the measured
+        gamma_dot and z_o (used by the first call only); ValueError if time goes back."""
+        if math.isnan(self._t):
+            self.gamma_dot_ref = gamma_dot
+            self.z_ref = z_o if self.config.z_rate is not None else self.z_od
+        else:
+            dt = t - self._t
+            if not dt >= 0.0:
+                raise ValueError(f"governor time went back: {t} after {self._t}")
+            self.gamma_dot_ref = _towards(self.gamma_dot_ref, self.gamma_dot_d,
+                                          self.config.gamma_dot_rate * dt)
+            if self.config.z_rate is not None:
+                self.z_ref = _towards(self.z_ref, self.z_od, self.config.z_rate * dt)
+        self._t = t
+        return self.gamma_dot_ref, self.z_ref
+
+
+@dataclass(frozen=True)
+class GuardResult:
+    """The guard's answer: u [N, N m] applied; active (the law's u was changed); normal
+    [N] and friction_ratio predicted under u; slack (> 0: the bounds could not all be met
+    by that much, in N)."""
+
+    u: np.ndarray
+    active: bool
+    normal: float
+    friction_ratio: float
+    slack: float
+
+
+class ContactGuard:
+    """The contact-force guard (module docstring) for `model` with `config`'s bounds.
+
+    Counters: `steps`, `active_steps`, `infeasible_steps` (the slack was needed)."""
+
+    def __init__(self, model: HoopPoleModel, config: CaptureConfig) -> None:
+        self.model = model
+        self.config = config
+        m = model.m
+        angles = 2.0 * math.pi * np.arange(config.facets) / config.facets
+        # Inscribed polygon of the cone |F_t| <= mu F_n: n_k . F_t <= mu cos(pi/K) F_n.
+        self._facets = np.column_stack([np.cos(angles), np.sin(angles)])
+        self._mu = config.friction_max * math.cos(math.pi / config.facets)
+        n_in = 1 + config.facets
+        self._qp = proxsuite.proxqp.dense.QP(m + 1, 0, n_in)
+        self._qp.settings.eps_abs = 1e-9
+        self._qp.settings.verbose = False
+        self._l = np.full(n_in, -1e20)
+        self._basis = np.zeros((model.nv, m + 1))  # [nu_dot(0), M_red^-1 [0; I]]
+        self.steps = 0
+        self.active_steps = 0
+        self.infeasible_steps = 0
+
+    def _force(self, q: np.ndarray, nu: np.ndarray, nu_dot: np.ndarray) -> np.ndarray:
+        """[F_n, F_y, F_z] of the pole on the hoop in the contact frame [N]."""
+        wrench = self.model.contact_wrench(q, nu, nu_dot)
+        return np.array([wrench.normal, *wrench.tangential])
+
+    def _ok(self, force: np.ndarray) -> bool:
+        normal = force[0]
+        return (normal >= self.config.normal_min
+                and math.hypot(force[1], force[2]) <= self.config.friction_max * normal)
+
+    def apply(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> GuardResult:
+        """The u to apply at the state (q, nu) for the law's u (module docstring)."""
+        model, config = self.model, self.config
+        self.steps += 1
+        M_red = model.mass_matrix(q)
+        nu_dot = model.forward_dynamics(q, nu, u)
+        force = self._force(q, nu, nu_dot)
+        if self._ok(force):
+            return GuardResult(u, False, float(force[0]),
+                               math.hypot(force[1], force[2]) / force[0], 0.0)
+        m = model.m
+        # Accelerations nu_dot(u') = nu_dot(u) + G (u' - u), G = M_red^-1 [0; I].
+        selector = np.zeros((model.nv, m))
+        selector[2:] = np.eye(m)
+        G = np.linalg.solve(M_red, selector)
+        # dF/du column by column (the contact force is affine in nu_dot).
+        J = np.column_stack([self._force(q, nu, nu_dot + G[:, i]) - force for i in range(m)])
+        # Variables x = [d (= u' - u); s]. Cost: hoop_weight |G_h d|^2 + |G_p d|^2 + w s^2.
+        W = np.full(model.nv, 1.0)
+        W[:2] = config.hoop_weight
+        H = np.zeros((m + 1, m + 1))
+        H[:m, :m] = G.T @ (W[:, None] * G)
+        H[m, m] = config.slack_weight
+        g = np.zeros(m + 1)
+        # Constraints C x <= b: -(F_n + J_n d) - s <= -normal_min;
+        # n_k . (F_t + J_t d) - mu (F_n + J_n d) - s <= 0.
+        C = np.empty((1 + config.facets, m + 1))
+        b = np.empty(1 + config.facets)
+        C[0, :m], C[0, m], b[0] = -J[0], -1.0, force[0] - config.normal_min
+        N = self._facets
+        C[1:, :m] = N @ J[1:] - self._mu * J[0]
+        C[1:, m] = -1.0
+        b[1:] = self._mu * force[0] - N @ force[1:]
+        qp = self._qp
+        qp.init(H, g, None, None, C, self._l, b)
+        qp.solve()
+        x = qp.results.x
+        d, slack = x[:m], max(float(x[m]), 0.0)
+        u_new = u + d
+        new_force = force + J @ d
+        self.active_steps += 1
+        if slack > 1e-6:
+            self.infeasible_steps += 1
+        normal = float(new_force[0])
+        ratio = math.hypot(new_force[1], new_force[2]) / normal if normal > 0.0 else math.inf
+        return GuardResult(u_new, True, normal, ratio, slack)
