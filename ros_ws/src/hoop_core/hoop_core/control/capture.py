@@ -41,8 +41,10 @@ class CaptureConfig:
     guard: apply the contact guard; normal_min [N]: the least normal force it keeps;
     friction_max: the largest friction ratio |F_t| / F_n it allows; facets: sides of the
     polygon inscribed in the friction cone; hoop_weight: weight of the hoop's
-    accelerations against the pole's in the guard's distance; slack_weight: the penalty
-    on violating the bounds when they cannot all be met.
+    accelerations against the pole's in the guard's distance; slack_weight [1/N^2]: the
+    quadratic penalty on violating the bounds (a soft bound: the force is not fully
+    controllable through u, and meeting the bounds exactly can need unbounded inputs:
+    an exact penalty made the loop diverge, docs/capture.md).
     """
 
     gamma_dot_rate: float = 0.5
@@ -142,7 +144,7 @@ class ContactGuard:
         # Inscribed polygon of the cone |F_t| <= mu F_n: n_k . F_t <= mu cos(pi/K) F_n.
         self._facets = np.column_stack([np.cos(angles), np.sin(angles)])
         self._mu = config.friction_max * math.cos(math.pi / config.facets)
-        n_in = 1 + config.facets
+        n_in = 2 + config.facets  # normal, facets, slack >= 0
         self._qp = proxsuite.proxqp.dense.QP(m + 1, 0, n_in)
         self._qp.settings.eps_abs = 1e-9
         self._qp.settings.verbose = False
@@ -179,7 +181,8 @@ class ContactGuard:
         G = np.linalg.solve(M_red, selector)
         # dF/du column by column (the contact force is affine in nu_dot).
         J = np.column_stack([self._force(q, nu, nu_dot + G[:, i]) - force for i in range(m)])
-        # Variables x = [d (= u' - u); s]. Cost: hoop_weight |G_h d|^2 + |G_p d|^2 + w s^2.
+        # Variables x = [d (= u' - u); s]. Cost: hoop_weight |G_h d|^2 + |G_p d|^2 (the
+        # changed accelerations) + slack_weight s^2, s >= 0 [N].
         W = np.full(model.nv, 1.0)
         W[:2] = config.hoop_weight
         H = np.zeros((m + 1, m + 1))
@@ -187,14 +190,15 @@ class ContactGuard:
         H[m, m] = config.slack_weight
         g = np.zeros(m + 1)
         # Constraints C x <= b: -(F_n + J_n d) - s <= -normal_min;
-        # n_k . (F_t + J_t d) - mu (F_n + J_n d) - s <= 0.
-        C = np.empty((1 + config.facets, m + 1))
-        b = np.empty(1 + config.facets)
+        # n_k . (F_t + J_t d) - mu (F_n + J_n d) - s <= 0; -s <= 0.
+        C = np.zeros((2 + config.facets, m + 1))
+        b = np.zeros(2 + config.facets)
         C[0, :m], C[0, m], b[0] = -J[0], -1.0, force[0] - config.normal_min
         N = self._facets
-        C[1:, :m] = N @ J[1:] - self._mu * J[0]
-        C[1:, m] = -1.0
-        b[1:] = self._mu * force[0] - N @ force[1:]
+        C[1:-1, :m] = N @ J[1:] - self._mu * J[0]
+        C[1:-1, m] = -1.0
+        b[1:-1] = self._mu * force[0] - N @ force[1:]
+        C[-1, m] = -1.0
         qp = self._qp
         qp.init(H, g, None, None, C, self._l, b)
         qp.solve()
@@ -203,7 +207,7 @@ class ContactGuard:
         u_new = u + d
         new_force = force + J @ d
         self.active_steps += 1
-        if slack > 1e-6:
+        if slack > 1e-3:  # [N]: the soft bounds missed by more than a millinewton
             self.infeasible_steps += 1
         normal = float(new_force[0])
         ratio = math.hypot(new_force[1], new_force[2]) / normal if normal > 0.0 else math.inf
