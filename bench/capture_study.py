@@ -148,7 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{i:4d} captured={verdict['captured']!s:5} ttc={record['time_to_capture']:.2f} "
               f"Nmin={verdict['contact_normal_min']:.2f} "
               f"Fmax={verdict['contact_friction_ratio_max']:.2f} "
-              f"guard={record.get('guard_active_steps', '-')}/{record.get('guard_infeasible_steps', '-')} "
+              f"guard={record.get('guard_active_steps', '-')}/"
+              f"{record.get('guard_infeasible_steps', '-')} "
               f"{'; '.join(verdict['capture_failures'])[:120]} [{record['wall']:.1f} s]",
               flush=True)
     n = len(indices)

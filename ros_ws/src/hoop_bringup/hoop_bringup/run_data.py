@@ -226,20 +226,8 @@ def arm_summary(run: GraphRun) -> dict[str, object]:
     position limit [rad], the saturated periods; the manipulability range; the shaping's
     saturation counts), the residuals z [m] and alpha3 [rad] the model does not control,
     and the saturated periods hoop_sim counted (its last diagnostics)."""
-    arm = run.arm
     sim = run.status.get("hoop_sim", NodeStatus(0, ""))
-    summary: dict[str, object] = {"scenario": arm.scenario.name,
-                                  "grasp_com_above": arm.arm.mount.com_above_grasp,
-                                  "pole_mass": arm.arm.mount.mass}
-    try:
-        summary.update(arm.arm_figures())
-    except ValueError as exc:  # too short for joint figures
-        summary["saturation"] = arm.saturation
-        summary["figures_error"] = str(exc)
-    extra = arm.run.extra
-    for name in ("arm_residual_z", "arm_residual_alpha3"):
-        summary[f"{name.removeprefix('arm_')}_abs_max"] = (
-            float(np.abs(extra[name]).max()) if extra[name].size else math.nan)
+    summary = run.arm.arm_section()
     summary["sim_saturated_steps"] = sim.number("arm_saturated_steps")
     return summary
 

@@ -1,8 +1,14 @@
 """`hoop-offline`: the paper's §IV simulation without ROS (SPEC §4), figure by figure.
 
-The plant is the model (`--physics model`, `--plant-method` at `--plant-dt`) or MuJoCo's
-contact world (`--physics mujoco`: `hoop_core.contact_world.plant.MujocoPlant`, default
-settings).
+The plant is the ideal pole (`--plant ideal`): the model (`--physics model`,
+`--plant-method` at `--plant-dt`) or MuJoCo's contact world (`--physics mujoco`:
+`hoop_core.contact_world.plant.MujocoPlant`, default settings); or TALOS's arm holding the
+pole (`--plant talos_arm`: `hoop_core.arm.closed_loop.run_arm_closed_loop`, the graph's
+code path, on `--arm-scenario`; the rates, hoop and targets are the scenario's). On the arm
+the run starts on the scenario's steady orbit, or with `--init` from the scenario's
+initial state (the paper's start with the scenario's spin) with the overrides, the pole at
+rest in its nominal pose (a launch state, SPEC §8); summary.json then has an `arm` section
+(`ArmLoopRun.arm_section`, as hoop-launch's).
 
 Writes into a run folder: timeseries.npz, summary.json, config.json and the PNG figures
 matching the paper's Figs. 2-7.
@@ -19,6 +25,7 @@ import time
 from pathlib import Path
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
+from hoop_core.control.capture import CaptureConfig
 from hoop_core.control.controller import (
     CONTROLLER_VARIANTS,
     ControllerConfig,
@@ -42,6 +49,7 @@ from hoop_core.timeseries import save_timeseries
 from hoop_core.vision.sensor import CameraConfig
 
 PHYSICS = ("model", "mujoco")
+PLANTS = ("ideal", "talos_arm")
 
 
 def _saturation(text: str) -> float | str:
@@ -86,6 +94,17 @@ def build_parser() -> argparse.ArgumentParser:
                              "Dormand-Prince step per period)")
     parser.add_argument("--plant-method", choices=sorted(METHODS), default=PLANT_METHOD.name,
                         help="Runge-Kutta method of the model plant")
+    parser.add_argument("--plant", choices=PLANTS, default="ideal",
+                        help="ideal: the actuated pole; talos_arm: TALOS's arm holds it "
+                             "(docs/arm.md; --physics model only)")
+    parser.add_argument("--arm-scenario", default=None,
+                        help="talos_arm: the arm scenario (default spin1.5_lh045)")
+    parser.add_argument("--grasp", default=None, help="talos_arm: the grasp (near_top)")
+    parser.add_argument("--pole-mass", type=float, default=0.5,
+                        help="talos_arm: the real pole's mass [kg]")
+    parser.add_argument("--capture", choices=("on", "off"), default=None,
+                        help="the capture strategy (control.capture, docs/capture.md): "
+                             "reference governor and contact guard (default off)")
     parser.add_argument("--physics", choices=PHYSICS, default="model",
                         help="plant: the rolling model (integrated by --plant-method) or "
                              "MuJoCo's contact world")
@@ -106,9 +125,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def config_from_args(args: argparse.Namespace, params: Params) -> ControllerConfig:
-    """The controller configuration: the preset, then the individual overrides."""
-    gamma_dot_d = args.gamma_dot_d or paper_gamma_dot_d(params.r_p, params.l_h)
+def config_from_args(args: argparse.Namespace, params: Params,
+                     gamma_dot_d: float | None = None) -> ControllerConfig:
+    """The controller configuration: the preset (targets: --gamma-dot-d, else gamma_dot_d,
+    else the paper's; --z-od), then the individual overrides and --capture."""
+    gamma_dot_d = (args.gamma_dot_d or gamma_dot_d
+                   or paper_gamma_dot_d(params.r_p, params.l_h))
     config = ControllerConfig.preset(args.controller, gamma_dot_d, args.z_od)
     bs = {name: value for name, value in (("k_eta1", args.k_eta1), ("k_eta2", args.k_eta2))
           if value is not None}
@@ -120,6 +142,9 @@ def config_from_args(args: argparse.Namespace, params: Params) -> ControllerConf
                                            ("gamma_scale", args.gamma_scale),
                                            ("schedule", args.schedule)) if value is not None}
     config = config.with_backstepping(**bs).with_lqr(**lqr)
+    if args.capture is not None:
+        config = dataclasses.replace(
+            config, capture=CaptureConfig() if args.capture == "on" else None)
     return dataclasses.replace(config, nullspace=not args.no_nullspace)
 
 
@@ -138,6 +163,10 @@ def build_plant(physics: str, model: HoopPoleModel, timing: LoopTiming) -> tuple
 def main(argv: list[str] | None = None) -> int:
     """Run the offline reproduction; returns the process exit code."""
     args = build_parser().parse_args(argv)
+    if args.plant == "talos_arm":
+        from hoop_core.arm.offline import main_arm
+
+        return main_arm(args)
     try:
         params = Params.paper()
         model = HoopPoleModel(params, args.pole_dofs)

@@ -99,6 +99,26 @@ class ArmLoopRun:
         summary["arm_contact_normal_min"] = float(np.nanmin(extra["arm_contact_normal"]))
         return summary
 
+    def arm_section(self) -> dict[str, object]:
+        """The `arm` section of a summary.json (hoop-launch's and hoop-offline's, JSON-ready):
+        the scenario, the grasp (the pole's centre of mass above it [m]) and the real
+        pole's mass [kg], `arm_figures` (or, for a run too short for them, the saturation
+        report and why), the residuals' maxima z [m] and alpha3 [rad]."""
+        mount = self.arm.mount
+        section: dict[str, object] = {"scenario": self.scenario.name,
+                                      "grasp_com_above": mount.com_above_grasp,
+                                      "pole_mass": mount.mass}
+        try:
+            section.update(self.arm_figures())
+        except ValueError as exc:  # too short for joint figures
+            section["saturation"] = self.saturation
+            section["figures_error"] = str(exc)
+        extra = self.run.extra
+        for name in ("arm_residual_z", "arm_residual_alpha3"):
+            section[f"{name.removeprefix('arm_')}_abs_max"] = (
+                float(np.abs(extra[name]).max()) if extra[name].size else math.nan)
+        return section
+
     def usage(self) -> Feasibility:
         """Peak |qdot| / limit and |tau| / limit per joint, least margins to the position
         limits and the manipulability range at the control instants (`ArmLog.usage`)."""

@@ -1,0 +1,201 @@
+"""The capture strategy (hoop_core.control.capture, issue #14): reference governor, contact
+guard, the paper's law untouched, launch states captured inside the contact constraints,
+and `hoop-offline --plant talos_arm`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hoop_core.closed_loop import run_closed_loop
+from hoop_core.control.backstepping import backstepping_law
+from hoop_core.control.capture import CaptureConfig, ContactGuard, ReferenceGovernor
+from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.control.npfl import npfl_u_p, pole_input, projector, reduce_hoop_dynamics
+from hoop_core.launch_set import LaunchSet, launch_draw
+from hoop_core.model import HoopPoleModel
+from hoop_core.offline import main
+from hoop_core.params import Params
+from hoop_core.report.capture import CaptureCriteria, capture_verdict
+
+PARAMS = Params.paper()
+GAMMA_DOT_D = paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h)
+CAPTURE = CaptureConfig()
+
+
+@pytest.fixture(scope="module")
+def model() -> HoopPoleModel:
+    return HoopPoleModel(PARAMS, "xy_rxry")
+
+
+def _config(variant: str = "default", capture: CaptureConfig | None = CAPTURE
+            ) -> ControllerConfig:
+    return dataclasses.replace(ControllerConfig.preset(variant, GAMMA_DOT_D, 0.3),
+                               capture=capture)
+
+
+def test_launch_draws_lie_in_the_launch_set_and_repeat(model: HoopPoleModel) -> None:
+    launch = LaunchSet()
+    for i in range(50):
+        q0, nu0 = launch_draw(model, GAMMA_DOT_D, 3, i)
+        assert launch.z_o[0] <= q0[2] <= launch.z_o[1]
+        assert abs(q0[1]) <= 0.04 and abs(q0[4]) <= 0.04 and 0.0 <= q0[3] < 2 * math.pi
+        assert 0.8 * GAMMA_DOT_D <= nu0[0] <= 1.2 * GAMMA_DOT_D and abs(nu0[1]) <= 0.5
+        assert q0[0] == 0.0 and not q0[5:].any() and not nu0[2:].any()  # pole at rest
+    again = launch_draw(model, GAMMA_DOT_D, 3, 7)
+    assert all((a == b).all() for a, b in zip(again, launch_draw(model, GAMMA_DOT_D, 3, 7),
+                                              strict=True))
+    with pytest.raises(ValueError, match="z_o"):
+        LaunchSet(z_o=(0.3, 0.2))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_governor_moves_monotonically_and_bounded_towards_the_targets(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    config = CaptureConfig(gamma_dot_rate=rng.uniform(0.1, 2.0), z_rate=rng.uniform(0.01, 0.1))
+    gd_target, z_target = rng.uniform(0.5, 2.0), rng.uniform(0.1, 0.3)
+    governor = ReferenceGovernor(gd_target, z_target, config)
+    gd0, z0 = rng.uniform(0.5, 2.0), rng.uniform(0.1, 0.3)
+    t, refs = 0.0, [governor.update(0.0, gd0, z0)]
+    assert refs[0] == (gd0, z0)  # starts at the launch state
+    needed = max(abs(gd_target - gd0) / config.gamma_dot_rate, abs(z_target - z0) / config.z_rate)
+    while t < needed + 0.05:
+        dt = rng.uniform(0.0, 0.02)
+        t += dt
+        # the measurements after the first update do not move the references
+        refs.append(governor.update(t, rng.uniform(0, 3), rng.uniform(0, 1)))
+        (gd_a, z_a), (gd_b, z_b) = refs[-2], refs[-1]
+        assert abs(gd_b - gd_a) <= config.gamma_dot_rate * dt + 1e-12
+        assert abs(z_b - z_a) <= config.z_rate * dt + 1e-12
+        # monotone towards the target, never past it
+        assert (gd_target - gd_b) * (gd_target - gd0) >= 0.0
+        assert abs(gd_target - gd_b) <= abs(gd_target - gd_a)
+        assert (z_target - z_b) * (z_target - z0) >= 0.0
+        assert abs(z_target - z_b) <= abs(z_target - z_a)
+    assert governor.settled  # reached once the rates allowed it
+    with pytest.raises(ValueError, match="back"):
+        governor.update(t - 1.0, 1.0, 0.2)
+
+
+def test_governor_without_z_rate_targets_z_od_at_once() -> None:
+    governor = ReferenceGovernor(1.0, 0.3, CaptureConfig(z_rate=None))
+    assert governor.update(0.0, 0.8, 0.22) == (0.8, 0.3)
+
+
+def test_capture_config_rejects_bad_values() -> None:
+    for bad in ({"gamma_dot_rate": 0.0}, {"normal_min": -1.0}, {"z_rate": math.nan},
+                {"facets": 2}, {"friction_max": math.inf}):
+        with pytest.raises(ValueError, match="capture"):
+            CaptureConfig(**bad)
+
+
+def _pulling_tick(model: HoopPoleModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A state of the unguarded working law's run from launch draw 2 (seed 0) where its u
+    makes the contact pull (measured: normal force -0.58 N at 0.2 s)."""
+    q0, nu0 = launch_draw(model, GAMMA_DOT_D, 0, 2)
+    controller = HoopController(model, _config(capture=None))
+    run = run_closed_loop(model, controller, q0, nu0, 0.25)
+    k = int(np.argmin(run.extra["contact_normal"]))
+    assert run.extra["contact_normal"][k] < 0.0
+    return run.q[k], run.nu[k], run.u[k]
+
+
+def test_contact_guard_keeps_the_contact_pushing_where_the_law_would_pull(
+        model: HoopPoleModel) -> None:
+    q, nu, u = _pulling_tick(model)
+    config = CaptureConfig()
+    guard = ContactGuard(model, config)
+    result = guard.apply(q, nu, u)
+    assert result.active and guard.active_steps == 1
+    wrench = model.contact_wrench(q, nu, model.forward_dynamics(q, nu, result.u))
+    # Independent of the guard's own prediction: the model's force under the guarded u.
+    assert wrench.normal == pytest.approx(result.normal, abs=1e-6)
+    assert wrench.normal >= CaptureCriteria().normal_min
+    assert wrench.friction_ratio <= CaptureCriteria().friction_max
+    # A u that already satisfies the bounds is applied unchanged.
+    again = guard.apply(q, nu, result.u + 0.0)
+    assert not again.active or np.allclose(again.u, result.u, atol=1e-6)
+
+
+def test_guarded_controller_reports_the_applied_parts(model: HoopPoleModel) -> None:
+    """With the guard active, v_p is the hoop acceleration the applied u gives (11) and
+    (10) holds for the reported u_p, u_q."""
+    q, nu, _ = _pulling_tick(model)
+    controller = HoopController(model, _config())
+    out = controller.step(0.0, q, nu)
+    assert controller.guard.active_steps == 1
+    nu_dot = model.forward_dynamics(q, nu, out.u)
+    assert np.allclose(nu_dot[:2], out.v_p, atol=1e-8)
+    _, _, T_h, M_p, _ = model.terms(q, nu)
+    proj = projector(T_h)
+    assert np.allclose(pole_input(M_p, proj, out.u_p, out.u_q), out.u, atol=1e-8)
+
+
+def test_without_capture_the_laws_are_the_unmodified_composition(model: HoopPoleModel) -> None:
+    """capture=None (the paper's preset, and the working law's) steps exactly as (10), (14),
+    (16)-(22), (44) composed by hand: bit for bit at the states of a short closed loop."""
+    for variant in ("paper", "default"):
+        config = ControllerConfig.preset(variant, GAMMA_DOT_D, 0.3)
+        assert config.capture is None
+        controller = HoopController(model, config)
+        assert controller.governor is None and controller.guard is None
+        q0, nu0 = launch_draw(model, GAMMA_DOT_D, 0, 0)
+        run = run_closed_loop(model, controller, q0, nu0, 0.05)
+        for k in range(run.t.size):
+            q, nu, t = run.q[k], run.nu[k], run.t[k]
+            M_h, c_h, T_h, M_p, c_p = model.terms(q, nu)
+            proj = projector(T_h)
+            hoop = backstepping_law(q[:5], nu[:2], config.backstepping, PARAMS.l_h)
+            u_p = npfl_u_p(proj, reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p), hoop.v_p)
+            u_q = controller.stabilizer.u_q(np.concatenate([q[5:], nu[2:]]), t, q[3])
+            out = controller.step(t, q, nu)
+            assert (pole_input(M_p, proj, u_p, u_q) == out.u).all()
+            assert (hoop.v_p == out.v_p).all() and (u_p == out.u_p).all()
+
+
+CAPTURE_DURATION = 10.0  # [s]: the measured time to capture is 2.5-5 s (docs/capture.md)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [2, 5])
+def test_launch_states_captured_inside_the_contact_constraints(model: HoopPoleModel,
+                                                               index: int) -> None:
+    """Launch draws whose unguarded run pulls on the contact (-2.6 N and -2.0 N, measured)
+    are captured by the capture strategy within 10 s, the contact pushing >= 0.5 N with a
+    friction ratio <= 0.5 on every tick (the model's force under the applied u, the true
+    state)."""
+    q0, nu0 = launch_draw(model, GAMMA_DOT_D, 0, index)
+    controller = HoopController(model, _config())
+    run = run_closed_loop(model, controller, q0, nu0, CAPTURE_DURATION)
+    verdict = capture_verdict(run, CAPTURE_DURATION, 0.3, GAMMA_DOT_D,
+                              CaptureCriteria(tail=3.0))
+    assert verdict["captured"], verdict["capture_failures"]
+    assert controller.guard.active_steps > 0  # the guard did work
+
+
+def test_offline_arm_run_writes_the_arm_section(tmp_path) -> None:
+    out = tmp_path / "arm"
+    code = main(["--plant", "talos_arm", "--init", "z_o=0.3", "gamma_dot=1.0472",
+                 "psi=0", "phi=0", "--duration", "0.1", "--quiet", "--no-figures",
+                 "--out", str(out)])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    arm = summary["arm"]
+    assert arm["scenario"] == "spin1.5_lh045" and len(arm["joints"]) == 7
+    assert {"peak_effort_ratio", "peak_velocity_ratio", "least_limit_margin",
+            "residual_z_abs_max"} <= arm.keys()
+    assert "captured" in summary["capture"] and summary["plant"] == "talos_arm"
+    config = json.loads((out / "config.json").read_text())
+    assert config["initial_q"][2] == 0.3 and config["initial_q"][5:] == [0.0] * 4
+
+
+def test_offline_arm_refuses_what_it_cannot_run(tmp_path, capsys) -> None:
+    assert main(["--plant", "talos_arm", "--physics", "mujoco", "--out", str(tmp_path)]) == 2
+    assert "physics" in capsys.readouterr().err
+    assert main(["--plant", "talos_arm", "--control-period", "0.001",
+                 "--out", str(tmp_path)]) == 2
+    assert "control-period" in capsys.readouterr().err
