@@ -123,10 +123,13 @@ def main(argv: list[str] | None = None) -> int:
             arm_run = run_arm_closed_loop(scenario, args.duration, start=(q0, nu0),
                                           controller_config=config)
             run = arm_run.run
-            usage = arm_run.usage()
-            record["peak_effort_ratio"] = usage.peak_effort_ratio
-            record["peak_velocity_ratio"] = usage.peak_velocity_ratio
-            record["least_limit_margin"] = float(usage.limit_margin.min())
+            try:
+                usage = arm_run.usage()
+                record["peak_effort_ratio"] = usage.peak_effort_ratio
+                record["peak_velocity_ratio"] = usage.peak_velocity_ratio
+                record["least_limit_margin"] = float(usage.limit_margin.min())
+            except ValueError:  # stopped within two periods: no joint figures
+                pass
             record["saturated_steps"] = arm_run.saturated_steps
             controller = None
         else:

@@ -58,11 +58,14 @@ def test_governor_moves_monotonically_and_bounded_towards_the_targets(seed: int)
     rng = np.random.default_rng(seed)
     config = CaptureConfig(gamma_dot_rate=rng.uniform(0.1, 2.0), z_rate=rng.uniform(0.01, 0.1))
     gd_target, z_target = rng.uniform(0.5, 2.0), rng.uniform(0.1, 0.3)
-    governor = ReferenceGovernor(gd_target, z_target, config)
+    governor = ReferenceGovernor(gd_target, z_target, config, xi1_saturation=0.02)
     gd0, z0 = rng.uniform(0.5, 2.0), rng.uniform(0.1, 0.3)
     t, refs = 0.0, [governor.update(0.0, gd0, z0)]
     assert refs[0] == (gd0, z0)  # starts at the launch state
-    needed = max(abs(gd_target - gd0) / config.gamma_dot_rate, abs(z_target - z0) / config.z_rate)
+    assert governor.delta == config.xi1_saturation_start
+    deltas = [governor.delta]
+    needed = max(abs(gd_target - gd0) / config.gamma_dot_rate, abs(z_target - z0) / config.z_rate,
+                 (0.02 - config.xi1_saturation_start) / config.xi1_saturation_rate)
     while t < needed + 0.05:
         dt = rng.uniform(0.0, 0.02)
         t += dt
@@ -76,7 +79,10 @@ def test_governor_moves_monotonically_and_bounded_towards_the_targets(seed: int)
         assert abs(gd_target - gd_b) <= abs(gd_target - gd_a)
         assert (z_target - z_b) * (z_target - z0) >= 0.0
         assert abs(z_target - z_b) <= abs(z_target - z_a)
-    assert governor.settled  # reached once the rates allowed it
+        deltas.append(governor.delta)
+        assert 0.0 <= deltas[-1] - deltas[-2] <= config.xi1_saturation_rate * dt + 1e-12
+        assert deltas[-1] <= 0.02
+    assert governor.settled and governor.delta == 0.02  # reached once the rates allowed it
     with pytest.raises(ValueError, match="back"):
         governor.update(t - 1.0, 1.0, 0.2)
 
@@ -84,6 +90,7 @@ def test_governor_moves_monotonically_and_bounded_towards_the_targets(seed: int)
 def test_governor_without_z_rate_targets_z_od_at_once() -> None:
     governor = ReferenceGovernor(1.0, 0.3, CaptureConfig(z_rate=None))
     assert governor.update(0.0, 0.8, 0.22) == (0.8, 0.3)
+    assert governor.delta is None  # the law as printed stays unsaturated
 
 
 def test_capture_config_rejects_bad_values() -> None:

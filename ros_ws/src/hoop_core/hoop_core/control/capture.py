@@ -38,6 +38,9 @@ class CaptureConfig:
     gamma_dot_rate [rad/s^2]: how fast the governor moves gamma_dot's reference from the
     launch rate to gamma_dot_d; z_rate [m/s]: the same for the height's reference (None:
     the target at once, the law's saturated xi_1 limits the climb);
+    xi1_saturation_start [m]: the law's delta of delta tanh(xi_1 / delta) in f_psi at the
+    start (None: the law's own from the start), moved to the law's own at
+    xi1_saturation_rate [m/s] (a gentle climb while the launch transient settles);
     guard: apply the contact guard; normal_min [N]: the least normal force it keeps;
     friction_max: the largest friction ratio |F_t| / F_n it allows; facets: sides of the
     polygon inscribed in the friction cone; hoop_weight: weight of the hoop's
@@ -49,6 +52,8 @@ class CaptureConfig:
 
     gamma_dot_rate: float = 0.5
     z_rate: float | None = None
+    xi1_saturation_start: float | None = 0.005
+    xi1_saturation_rate: float = 0.01
     guard: bool = True
     normal_min: float = 0.7
     friction_max: float = 0.42
@@ -57,13 +62,15 @@ class CaptureConfig:
     slack_weight: float = 1e6
 
     def __post_init__(self) -> None:
-        for name in ("gamma_dot_rate", "normal_min", "friction_max", "hoop_weight",
-                     "slack_weight"):
+        for name in ("gamma_dot_rate", "xi1_saturation_rate", "normal_min", "friction_max",
+                     "hoop_weight", "slack_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive and finite, got {value}")
-        if self.z_rate is not None and not (math.isfinite(self.z_rate) and self.z_rate > 0.0):
-            raise ValueError(f"capture z_rate must be positive or None, got {self.z_rate}")
+        for name in ("z_rate", "xi1_saturation_start"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"capture {name} must be positive or None, got {value}")
         if self.facets < 3:
             raise ValueError(f"capture facets must be at least 3, got {self.facets}")
 
@@ -78,42 +85,55 @@ def _towards(value: float, target: float, step: float) -> float:
 class ReferenceGovernor:
     """The backstepping law's moving targets (module docstring).
 
-    The first `update` starts the references at the measured gamma_dot [rad/s] and z_o [m];
-    each later one moves them towards (gamma_dot_d, z_od) by rate times the time since
-    the previous update.
+    The first `update` starts the references at the measured gamma_dot [rad/s] and z_o [m]
+    (and the saturation delta [m] at `xi1_saturation_start`); each later one moves them
+    towards (gamma_dot_d, z_od, the law's delta `xi1_saturation`, None: unsaturated) by
+    rate times the time since the previous update.
     """
 
-    def __init__(self, gamma_dot_d: float, z_od: float, config: CaptureConfig) -> None:
+    def __init__(self, gamma_dot_d: float, z_od: float, config: CaptureConfig,
+                 xi1_saturation: float | None = None) -> None:
         self.gamma_dot_d = gamma_dot_d
         self.z_od = z_od
+        self.xi1_saturation = xi1_saturation
         self.config = config
         self.gamma_dot_ref = math.nan
         self.z_ref = math.nan
+        self.delta: float | None = math.nan
         self._t = math.nan
 
     def reset(self) -> None:
         """Forget the references: the next update starts them afresh."""
-        self.gamma_dot_ref = self.z_ref = self._t = math.nan
+        self.gamma_dot_ref = self.z_ref = self.delta = self._t = math.nan
 
     @property
     def settled(self) -> bool:
-        """True once both references have reached their targets."""
-        return self.gamma_dot_ref == self.gamma_dot_d and self.z_ref == self.z_od
+        """True once the references have reached their targets."""
+        return (self.gamma_dot_ref == self.gamma_dot_d and self.z_ref == self.z_od
+                and self.delta == self.xi1_saturation)
 
     def update(self, t: float, gamma_dot: float, z_o: float) -> tuple[float, float]:
         """(gamma_dot reference [rad/s], z_o reference [m]) at time t [s], given the measured
-        gamma_dot and z_o (used by the first call only); ValueError if time goes back."""
+        gamma_dot and z_o (used by the first call only); the saturation's delta is then
+        `self.delta`. ValueError if time goes back."""
+        config = self.config
         if math.isnan(self._t):
             self.gamma_dot_ref = gamma_dot
-            self.z_ref = z_o if self.config.z_rate is not None else self.z_od
+            self.z_ref = z_o if config.z_rate is not None else self.z_od
+            start = config.xi1_saturation_start
+            self.delta = (self.xi1_saturation if start is None or self.xi1_saturation is None
+                          else start)
         else:
             dt = t - self._t
             if not dt >= 0.0:
                 raise ValueError(f"governor time went back: {t} after {self._t}")
             self.gamma_dot_ref = _towards(self.gamma_dot_ref, self.gamma_dot_d,
                                           self.config.gamma_dot_rate * dt)
-            if self.config.z_rate is not None:
-                self.z_ref = _towards(self.z_ref, self.z_od, self.config.z_rate * dt)
+            if config.z_rate is not None:
+                self.z_ref = _towards(self.z_ref, self.z_od, config.z_rate * dt)
+            if self.delta is not None and self.xi1_saturation is not None:
+                self.delta = _towards(self.delta, self.xi1_saturation,
+                                      config.xi1_saturation_rate * dt)
         self._t = t
         return self.gamma_dot_ref, self.z_ref
 

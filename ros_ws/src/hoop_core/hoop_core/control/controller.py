@@ -97,7 +97,8 @@ class HoopController:
         )
         capture = config.capture
         self.governor = (None if capture is None
-                         else ReferenceGovernor(gains.gamma_dot_d, gains.z_od, capture))
+                         else ReferenceGovernor(gains.gamma_dot_d, gains.z_od, capture,
+                                                gains.xi1_saturation))
         self.guard = (None if capture is None or not capture.guard
                       else ContactGuard(model, capture))
 
@@ -110,7 +111,8 @@ class HoopController:
         gains = self.config.backstepping
         if self.governor is not None:
             gamma_dot_ref, z_ref = self.governor.update(t, nu.item(0), q.item(2))
-            gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref)
+            gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref,
+                            xi1_saturation=self.governor.delta)
         hoop = backstepping_law(q[:5], nu[:2], gains, self.model.params.l_h)
         u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
         if self.stabilizer is None:

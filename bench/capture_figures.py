@@ -1,0 +1,92 @@
+"""Basin pictures of the capture study (docs/capture.md): for each JSON-lines file of
+bench/capture_study.py, the draws of L captured or not over z_o x gamma_dot and
+psi x theta, and the time to capture.
+
+    .venv/bin/python bench/capture_figures.py bench/results/capture_ideal.jsonl \
+        bench/results/default_ideal.jsonl --out docs/figures/capture
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from hoop_core.report.capture import wilson_interval  # noqa: E402
+
+
+def load(path: Path) -> list[dict]:
+    """The trials of one study file (the last record of each draw index)."""
+    trials: dict[int, dict] = {}
+    for line in path.read_text().splitlines():
+        if line.strip():
+            record = json.loads(line)
+            trials[record["index"]] = record
+    return [trials[i] for i in sorted(trials)]
+
+
+def basin_figure(trials: list[dict], title: str, path: Path, gamma_dot_d: float) -> Path:
+    """Two panels: z_o x gamma_dot / gamma_dot_d and psi x theta at launch; circles
+    captured, crosses not (coloured by the first failed criterion)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    kinds = {"captured": ("o", "tab:green"), "contact": ("x", "tab:red"),
+             "stopped": ("x", "tab:purple"), "objectives": ("x", "tab:orange")}
+    for trial in trials:
+        if trial["captured"]:
+            kind = "captured"
+        else:
+            first = trial["capture_failures"][0]
+            kind = ("stopped" if first.startswith("stopped") else
+                    "contact" if first.startswith(("contact", "friction")) else "objectives")
+            if any(f.startswith(("contact", "friction")) for f in trial["capture_failures"]):
+                kind = "contact" if kind != "stopped" else kind
+        marker, colour = kinds[kind]
+        q0, nu0 = trial["q0"], trial["nu0"]
+        axes[0].scatter(q0[2], nu0[0] / gamma_dot_d, marker=marker, c=colour)
+        axes[1].scatter(q0[3] % (2 * math.pi), q0[1], marker=marker, c=colour)
+    for kind, (marker, colour) in kinds.items():
+        axes[0].scatter([], [], marker=marker, c=colour, label=kind)
+    axes[0].legend(fontsize=8, loc="upper left")
+    axes[0].set(xlabel="z_o at launch [m]", ylabel="gamma_dot / gamma_dot_d at launch")
+    axes[1].set(xlabel="theta at launch [rad]", ylabel="psi at launch [rad]")
+    n = len(trials)
+    k = sum(bool(t["captured"]) for t in trials)
+    low, high = wilson_interval(k, n)
+    fig.suptitle(f"{title}: captured {k} of {n} (Wilson 95 % [{low:.2f}, {high:.2f}])")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main() -> None:
+    """Write one basin figure per study file, and print the rate and time to capture."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("files", nargs="+", type=Path)
+    parser.add_argument("--out", type=Path, default=Path("docs/figures/capture"))
+    parser.add_argument("--gamma-dot-d", type=float, default=4 * math.pi * 0.025 / 0.3)
+    args = parser.parse_args()
+    for path in args.files:
+        trials = load(path)
+        figure = basin_figure(trials, path.stem, args.out / f"basin_{path.stem}.png",
+                              args.gamma_dot_d)
+        ttc = np.array([t["time_to_capture"] for t in trials if t["captured"]], dtype=float)
+        k, n = int(sum(bool(t["captured"]) for t in trials)), len(trials)
+        low, high = wilson_interval(k, n)
+        line = f"{path.stem}: {k}/{n} [{low:.3f}, {high:.3f}]"
+        if ttc.size:
+            line += (f"; time to capture median {np.median(ttc):.2f} s, "
+                     f"max {ttc.max():.2f} s")
+        print(line, "->", figure)
+
+
+if __name__ == "__main__":
+    main()
