@@ -3,7 +3,7 @@ bench/capture_study.py, the draws of L captured or not over z_o x gamma_dot and
 psi x theta, and the time to capture.
 
     .venv/bin/python bench/capture_figures.py bench/results/capture_ideal.jsonl \
-        bench/results/default_ideal.jsonl --out docs/figures/capture
+        bench/results/default_ideal.jsonl --out docs/figures/capture --transient 2
 """
 
 from __future__ import annotations
@@ -67,13 +67,59 @@ def basin_figure(trials: list[dict], title: str, path: Path, gamma_dot_d: float)
     return path
 
 
+def transient_figure(index: int, duration: float, path: Path) -> Path:
+    """The contact force and the hoop of launch draw `index` (seed 0) on the ideal pole,
+    the working law alone and with the capture strategy, against SPEC §8's bounds."""
+    from capture_study import controller_config, run_ideal
+
+    from hoop_core.control.capture import CaptureConfig
+    from hoop_core.control.controller import paper_gamma_dot_d
+    from hoop_core.launch_set import launch_draw
+    from hoop_core.model import HoopPoleModel
+    from hoop_core.params import Params
+
+    params = Params.paper()
+    model = HoopPoleModel(params, "xy_rxry")
+    gamma_dot_d = paper_gamma_dot_d(params.r_p, params.l_h)
+    q0, nu0 = launch_draw(model, gamma_dot_d, 0, index)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
+    for law, colour in (("default", "tab:red"), ("capture", "tab:blue")):
+        run, _ = run_ideal(controller_config(law, gamma_dot_d, 0.3, CaptureConfig()), q0, nu0,
+                           duration, "model")
+        label = "working law" if law == "default" else "with capture strategy"
+        axes[0, 0].plot(run.t, run.extra["contact_normal"], c=colour, lw=0.8, label=label)
+        ratio = np.where(np.isfinite(run.extra["contact_friction_ratio"]),
+                         run.extra["contact_friction_ratio"], np.nan)
+        axes[0, 1].plot(run.t, ratio, c=colour, lw=0.8)
+        axes[1, 0].plot(run.t, run.q[:, 1], c=colour, lw=0.8)
+        axes[1, 1].plot(run.t, run.q[:, 2], c=colour, lw=0.8)
+    axes[0, 0].axhline(0.5, c="k", ls="--", lw=0.8)
+    axes[0, 1].axhline(0.5, c="k", ls="--", lw=0.8)
+    axes[0, 0].set(ylabel="normal force [N]", ylim=(-3, 4))
+    axes[0, 1].set(ylabel="friction ratio |F_t|/F_n", ylim=(0, 2))
+    axes[1, 0].set(ylabel="psi [rad]", xlabel="t [s]")
+    axes[1, 1].set(ylabel="z_o [m]", xlabel="t [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"launch draw {index} (seed 0), ideal pole: contact force and hoop; "
+                 "dashed: SPEC §8's bounds")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main() -> None:
     """Write one basin figure per study file, and print the rate and time to capture."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("files", nargs="+", type=Path)
+    parser.add_argument("files", nargs="*", type=Path)
     parser.add_argument("--out", type=Path, default=Path("docs/figures/capture"))
     parser.add_argument("--gamma-dot-d", type=float, default=4 * math.pi * 0.025 / 0.3)
+    parser.add_argument("--transient", type=int, default=None, metavar="INDEX",
+                        help="also draw the transient of launch draw INDEX")
     args = parser.parse_args()
+    if args.transient is not None:
+        print(transient_figure(args.transient, 8.0, args.out / "transient.png"))
     for path in args.files:
         trials = load(path)
         figure = basin_figure(trials, path.stem, args.out / f"basin_{path.stem}.png",
