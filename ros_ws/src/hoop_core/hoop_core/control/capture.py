@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import proxsuite
 
+from hoop_core.control.npfl import solve_spd
 from hoop_core.model import HoopPoleModel
 
 
@@ -169,7 +170,8 @@ class ContactGuard:
         self._qp.settings.eps_abs = 1e-9
         self._qp.settings.verbose = False
         self._l = np.full(n_in, -1e20)
-        self._basis = np.zeros((model.nv, m + 1))  # [nu_dot(0), M_red^-1 [0; I]]
+        self._M_red = np.zeros((model.nv, model.nv))  # [[M_h, T_h], [T_h^T, M_p]]
+        self._forces = np.zeros(model.nv)  # [0; u] - h
         self.steps = 0
         self.active_steps = 0
         self.infeasible_steps = 0
@@ -184,12 +186,18 @@ class ContactGuard:
         return (normal >= self.config.normal_min
                 and math.hypot(force[1], force[2]) <= self.config.friction_max * normal)
 
-    def apply(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray) -> GuardResult:
-        """The u to apply at the state (q, nu) for the law's u (module docstring)."""
+    def apply(self, q: np.ndarray, nu: np.ndarray, u: np.ndarray,
+              terms: tuple[np.ndarray, ...] | None = None) -> GuardResult:
+        """The u to apply at the state (q, nu) for the law's u (module docstring); terms:
+        (M_h, c_h, T_h, M_p, c_p) of (1)-(2) at (q, nu) if the caller has them."""
         model, config = self.model, self.config
         self.steps += 1
-        M_red = model.mass_matrix(q)
-        nu_dot = model.forward_dynamics(q, nu, u)
+        M_h, c_h, T_h, M_p, c_p = terms if terms is not None else model.terms(q, nu)
+        M_red = self._M_red
+        M_red[:2, :2], M_red[:2, 2:], M_red[2:, :2], M_red[2:, 2:] = M_h, T_h, T_h.T, M_p
+        forces = self._forces
+        forces[:2], forces[2:] = -c_h, u - c_p
+        nu_dot = solve_spd(M_red, forces)  # (1)-(2)
         force = self._force(q, nu, nu_dot)
         if self._ok(force):
             return GuardResult(u, False, float(force[0]),
@@ -198,7 +206,7 @@ class ContactGuard:
         # Accelerations nu_dot(u') = nu_dot(u) + G (u' - u), G = M_red^-1 [0; I].
         selector = np.zeros((model.nv, m))
         selector[2:] = np.eye(m)
-        G = np.linalg.solve(M_red, selector)
+        G = solve_spd(M_red, selector)
         # dF/du column by column (the contact force is affine in nu_dot).
         J = np.column_stack([self._force(q, nu, nu_dot + G[:, i]) - force for i in range(m)])
         # Variables x = [d (= u' - u); s]. Cost: hoop_weight |G_h d|^2 + |G_p d|^2 (the

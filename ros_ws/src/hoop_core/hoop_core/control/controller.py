@@ -123,7 +123,7 @@ class HoopController:
         u = pole_input(M_p, proj, u_p, u_q)  # (10)
         v_p = hoop.v_p
         if self.guard is not None:
-            guarded = self.guard.apply(q, nu, u)
+            guarded = self.guard.apply(q, nu, u, (M_h, c_h, T_h, M_p, c_p))
             if guarded.active:
                 # The parts of the applied u: qh_dd it gives (11), u_p (14) for that
                 # qh_dd and u_q, so that (10) holds for them.
