@@ -4,9 +4,11 @@ that only pushes.
 Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
 
 - `ReferenceGovernor`: the backstepping law's targets (gamma_dot_d, z_od of (16)-(18))
-  start at the launch state and move towards the orbit's at bounded rates, so that the
-  law's error terms, and with them the accelerations it asks, stay small. The reference
-  moves monotonically and never passes its target.
+  start at the launch state and move towards the orbit's at bounded rates, and the
+  saturation delta of xi_1 in f_psi (SPEC §7.1) grows from a small start to the law's, so
+  that the law's error terms, and with them the accelerations it asks, stay small while
+  the launch transient settles. Each reference moves monotonically and never passes its
+  target.
 - `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
   is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
   u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
@@ -17,7 +19,7 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   the pole's). A slack keeps the QP feasible when no u satisfies the bounds.
 
 Units: SI (rad/s, rad/s^2, m, N); u in the model's pole coordinates (forces [N], torques
-[N m]).
+[N m]). Measurements and the reasons for each choice: docs/capture.md.
 """
 
 from __future__ import annotations
