@@ -33,7 +33,7 @@ from hoop_core.arm.feasibility import (
 from hoop_core.arm.plant import ArmLog, ArmPlant
 from hoop_core.arm.talos import TalosArm
 from hoop_core.closed_loop import run_closed_loop
-from hoop_core.control.controller import HoopController
+from hoop_core.control.controller import ControllerConfig, HoopController
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
@@ -45,14 +45,16 @@ from hoop_core.vision.sensor import CameraConfig
 
 def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
                    pole_mass: float = 0.5, shaping: str = DEFAULT_SHAPING,
-                   plant_changes: Mapping[str, float] | None = None
+                   plant_changes: Mapping[str, float] | None = None,
+                   controller_config: ControllerConfig | None = None
                    ) -> tuple[ArmPlant, HoopController]:
     """The arm plant (the pole of `pole_mass` [kg] held at the named grasp, the hoop
     contact at the scenario's z_od; the named shaping with lookahead half a control
-    period: `ArmSetup`) and the scenario's controller on its xy_rxry model.
-    plant_changes: a model mismatch, the plant's hoop parameters (`Params` names m_h, l_h,
-    r_h) and real pole mass (`pole_mass` [kg]) changed while the controller and the
-    shaping keep the nominal ones."""
+    period: `ArmSetup`) and the controller on its xy_rxry model (`controller_config`,
+    default the scenario's `ArmScenario.controller_config`). plant_changes: a model
+    mismatch, the plant's hoop parameters (`Params` names m_h, l_h, r_h) and real pole
+    mass (`pole_mass` [kg]) changed while the controller and the shaping keep the nominal
+    ones."""
     setup = ArmSetup(scenario, grasp, pole_mass, shaping)
     changes = dict(plant_changes or {})
     true_mass = changes.pop("pole_mass", pole_mass)
@@ -62,7 +64,7 @@ def build_arm_loop(scenario: ArmScenario, grasp: str = DEFAULT_GRASP,
     plant = ArmPlant(scenario.params.with_changes(**changes), shaping, timing.plant_dt,
                      timing.method, arm)
     model = plant.model if not plant_changes else HoopPoleModel(scenario.params, "xy_rxry")
-    return plant, HoopController(model, scenario.controller_config())
+    return plant, HoopController(model, controller_config or scenario.controller_config())
 
 
 @dataclass(frozen=True)
@@ -114,6 +116,26 @@ class ArmLoopRun:
         summary["arm_contact_normal_min"] = float(np.nanmin(extra["arm_contact_normal"]))
         return summary
 
+    def arm_section(self) -> dict[str, object]:
+        """The `arm` section of a summary.json (hoop-launch's and hoop-offline's, JSON-ready):
+        the scenario, the grasp (the pole's centre of mass above it [m]) and the real
+        pole's mass [kg], `arm_figures` (or, for a run too short for them, the saturation
+        report and why), the residuals' maxima z [m] and alpha3 [rad]."""
+        mount = self.arm.mount
+        section: dict[str, object] = {"scenario": self.scenario.name,
+                                      "grasp_com_above": mount.com_above_grasp,
+                                      "pole_mass": mount.mass}
+        try:
+            section.update(self.arm_figures())
+        except ValueError as exc:  # too short for joint figures
+            section["saturation"] = self.saturation
+            section["figures_error"] = str(exc)
+        extra = self.run.extra
+        for name in ("arm_residual_z", "arm_residual_alpha3"):
+            section[f"{name.removeprefix('arm_')}_abs_max"] = (
+                float(np.abs(extra[name]).max()) if extra[name].size else math.nan)
+        return section
+
     def usage(self) -> Feasibility:
         """Peak |qdot| / limit and |tau| / limit per joint, least margins to the position
         limits and the manipulability range at the control instants (`ArmLog.usage`)."""
@@ -161,7 +183,8 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         shaping: str = DEFAULT_SHAPING,
                         plant_changes: Mapping[str, float] | None = None,
                         late_command_rate: float = 0.0, late_seed: int = 0,
-                        late_policy: str = DEFAULT_LATE_POLICY) -> ArmLoopRun:
+                        late_policy: str = DEFAULT_LATE_POLICY,
+                        controller_config: ControllerConfig | None = None) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -174,10 +197,12 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     (`build_arm_loop`). late_command_rate > 0: the joint torques of a tick come late with
     that probability (seeded by late_seed) and the torque plant applies
     `hoop_core.late_command.late_command(late_policy, ...)` instead, as hoop_sim does in
-    real time (`LateCommandPlant` around the torque plant)."""
+    real time (`LateCommandPlant` around the torque plant); controller_config: the hoop
+    controller's (default the scenario's)."""
     if isinstance(scenario, str):
         scenario = ArmSetup.named(scenario, grasp, pole_mass, shaping).scenario
-    plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping, plant_changes)
+    plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping, plant_changes,
+                                       controller_config)
     if late_command_rate > 0.0:
         plant.torque_plant = LateCommandPlant(plant.torque_plant, late_command_rate, late_seed,
                                               late_policy)
