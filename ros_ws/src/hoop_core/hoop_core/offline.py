@@ -98,7 +98,15 @@ def build_parser() -> argparse.ArgumentParser:
                         help="camera: exposure to estimate [s]")
     parser.add_argument("--drop-rate", type=float, default=CameraConfig.drop_rate,
                         help="camera: probability of losing a frame")
-    parser.add_argument("--seed", type=int, default=0, help="camera: noise and drop seed")
+    parser.add_argument("--burst-mean", type=float, default=CameraConfig.burst_mean,
+                        help="camera: mean occlusion burst [s] (with --burst-fraction)")
+    parser.add_argument("--burst-fraction", type=float, default=CameraConfig.burst_fraction,
+                        help="camera: fraction of the time occluded by bursts (0: none)")
+    parser.add_argument("--blackout", type=float, nargs=2, default=(0.0, 0.0),
+                        metavar=("START", "DURATION"),
+                        help="camera: a single outage from START [s] for DURATION [s]")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="camera: noise, drop and occlusion seed")
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/offline-<date>-<time>)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -146,7 +154,10 @@ def main(argv: list[str] | None = None) -> int:
                             args.plant_method)
         q0, nu0 = initial_state(model, parse_assignments(args.init))
         camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
-                              drop_rate=args.drop_rate)
+                              drop_rate=args.drop_rate, burst_mean=args.burst_mean,
+                              burst_fraction=args.burst_fraction,
+                              blackout_start=args.blackout[0],
+                              blackout_duration=args.blackout[1])
         estimator = make_loop_estimator(args.estimator, model, timing.control_period,
                                         timing.ticks_per_frame, camera, args.seed)
         if not (math.isfinite(args.duration) and args.duration > 0.0):

@@ -7,7 +7,11 @@
   ros__parameters:
     pixel_noise: 0.5            # px, Gaussian, per image axis
     drop_rate: 0.0              # probability that a frame is lost ("no estimate" published)
-    seed: 0                     # seed of the pixel noise and the drops
+    burst_mean: 0.25            # s, mean occlusion burst (Gilbert-Elliott), when burst_fraction > 0
+    burst_fraction: 0.0         # fraction of the time occluded by bursts (0: none)
+    blackout_start: 0.0         # s, a single outage from there ...
+    blackout_duration: 0.0      # s, ... this long (0: none)
+    seed: 0                     # seed of the pixel noise, the drops and the occlusions
     fiducials: 16               # points on the ring, plus one distinct marker
     marker_offset: -0.03        # m, the marker out of the ring plane (along z_h)
     camera_width: 1280          # px

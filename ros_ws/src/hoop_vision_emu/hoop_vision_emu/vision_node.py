@@ -4,8 +4,10 @@ At every vision instant (truth stamps on the vision_period grid) it emulates the
 frame of the true hoop pose (/hoop/pose_truth) with the pole (/pole/pose_truth) hiding
 what is behind it: hoop_core.vision.sensor.CameraPoseSensor projects the fiducials
 (pinhole camera, points behind the camera, out of the image or behind the pole
-dropped), adds seeded pixel noise, loses frames at drop_rate, and runs PnP warm-started
-from the previous frame. It publishes /hoop/pose_estimate stamped with the exposure:
+dropped), adds seeded pixel noise, loses frames at drop_rate and in occlusion bursts
+(burst_mean, burst_fraction) or a blackout (blackout_start, blackout_duration;
+hoop_core.vision.occlusion), and runs PnP warm-started from the previous frame. It
+publishes /hoop/pose_estimate stamped with the exposure:
 the PnP pose with its covariance (ROS PoseWithCovariance order, world axes), or, for a
 dropped frame or a failed PnP, the "no estimate" message (covariance[0] = -1,
 covariance[1] the reason code; hoop_control.msg_conv.no_estimate), so that every
@@ -56,7 +58,7 @@ from hoop_control.node_support import (
     run_node,
 )
 from hoop_core.params import Params
-from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor, PoseFrame
+from hoop_core.vision.sensor import CameraConfig, PoseFrame
 
 NODE_NAME = "hoop_vision_emu"
 _D = Parameter.Type.DOUBLE
@@ -73,7 +75,16 @@ SPECS = (
     ParamSpec("pixel_noise", _D, "standard deviation of the pixel noise, per image axis",
               "px", 0.0, 100.0),
     ParamSpec("drop_rate", _D, "probability that a frame is lost", "", 0.0, 1.0),
-    ParamSpec("seed", _I, "seed of the camera's pixel noise and frame drops", "", 0, 2**31 - 1),
+    ParamSpec("burst_mean", _D, "mean duration of an occlusion burst (Gilbert-Elliott)", "s",
+              1e-3, 60.0),
+    ParamSpec("burst_fraction", _D, "fraction of the time occluded by bursts (0: none)", "",
+              0.0, 0.99),
+    ParamSpec("blackout_start", _D, "start of a single camera outage (sim time)", "s", 0.0,
+              1e6),
+    ParamSpec("blackout_duration", _D, "length of the single outage (0: none)", "s", 0.0,
+              1e6),
+    ParamSpec("seed", _I, "seed of the camera's pixel noise, frame drops and occlusions", "",
+              0, 2**31 - 1),
     ParamSpec("fiducials", _I, "fiducial points on the ring (plus one distinct marker)", "",
               4, 256),
     MARKER_OFFSET_SPEC,
@@ -114,10 +125,13 @@ class VisionSettings:
             target=tuple(values[f"camera_target_{a}"] for a in "xyz"),
             fiducials=values["fiducials"], marker_offset=values["marker_offset"],
             pixel_noise=values["pixel_noise"], drop_rate=values["drop_rate"],
-            latency=values["vision_latency"])
+            latency=values["vision_latency"], burst_mean=values["burst_mean"],
+            burst_fraction=values["burst_fraction"], blackout_start=values["blackout_start"],
+            blackout_duration=values["blackout_duration"])
         params = hoop_params(values)
         try:
             camera.emulator(params)
+            camera.occlusion()
         except ValueError as exc:  # e.g. looking straight down, or at its own position
             raise ParameterError(f"camera parameters: {exc}") from None
         return cls(frame_ns, round(values["vision_latency"] * 1e9), camera, params)
@@ -130,8 +144,7 @@ class VisionNode(GraphNode):
         super().__init__(NODE_NAME, SPECS)
         s = VisionSettings.from_params(self.params)
         self._frame_ns, self._latency_ns = s.frame_ns, s.latency_ns
-        self.sensor = CameraPoseSensor(s.camera.emulator(s.params),
-                                       np.random.default_rng(self.params["seed"]))
+        self.sensor = s.camera.sensor(s.params, self.params["seed"])
         self._pub = self.graph_publisher(PoseWithCovarianceStamped, HOOP_POSE_ESTIMATE)
         # Truth poses by stamp until both of a tick are in; frames waiting for their time.
         self._hoop: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -197,6 +210,7 @@ class VisionNode(GraphNode):
             "dropped": s.dropped, "pnp_failures": s.pnp_failures,
             "frame_rate_hz": (self._published - published) / window_s if window_s > 0 else 0.0,
             "pixel_noise": s.emulator.pixel_noise, "drop_rate": s.emulator.drop_probability,
+            "occluded": s.occluded,
             "latency": self._latency_ns * 1e-9,
             "last_exposure_time": -1.0 if self._last_exposure_ns is None
             else self._last_exposure_ns * 1e-9,

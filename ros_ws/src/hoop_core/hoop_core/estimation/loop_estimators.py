@@ -28,7 +28,7 @@ from hoop_core.estimation.inverse_kinematics import ANGLE_INDICES, wrap_angle
 from hoop_core.integrate import Trajectory
 from hoop_core.model import HoopPoleModel
 from hoop_core.report.metrics import estimation_rms
-from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor
+from hoop_core.vision.sensor import CameraConfig
 
 ESTIMATORS = ("truth_samples", "camera")
 # The true world poses (R_wh, o_h, R_wp, o_p) [-, m] of the hoop and the pole now.
@@ -79,8 +79,7 @@ class CameraLoopEstimator:
                  prior: Prior | None = None, poses: WorldPoses | None = None) -> None:
         camera = camera or CameraConfig()
         self.model = model
-        self.sensor = CameraPoseSensor(camera.emulator(model.params),
-                                       np.random.default_rng(seed))
+        self.sensor = camera.sensor(model.params, seed)
         self.estimator = CameraHoopEstimator(model, control_period, ticks_per_frame,
                                              camera.latency,
                                              filter_config or FILTER_CONFIG, prior=prior)

@@ -23,6 +23,7 @@ from hoop_core.vision.camera import (
     PinholeCamera,
     look_at,
 )
+from hoop_core.vision.occlusion import Occlusion, OcclusionConfig
 from hoop_core.vision.pnp import so3_exp, so3_log, solve_pnp
 
 OK, DROPPED, PNP_FAILED = "ok", "dropped", "pnp_failed"
@@ -37,8 +38,11 @@ class CameraConfig:
     emulator's noise and latency): image width x height [px], horizontal field of view
     hfov [deg], optical centre `position` and the point it looks at `target` (world [m]),
     fiducials on the ring (plus the distinct marker, marker_offset [m] out of the ring
-    plane), pixel_noise [px] (std per axis), drop_rate (probability of losing a frame),
-    latency [s] (exposure to publication)."""
+    plane), pixel_noise [px] (std per axis), drop_rate (probability of losing a frame,
+    independently), latency [s] (exposure to publication); burst losses
+    (`hoop_core.vision.occlusion`): burst_mean [s] and burst_fraction of the
+    Gilbert-Elliott occlusions (0: none), blackout_start [s] and blackout_duration [s] of
+    a single outage (0: none)."""
 
     width: int = 1280
     height: int = 960
@@ -50,6 +54,25 @@ class CameraConfig:
     pixel_noise: float = 0.5
     drop_rate: float = 0.0
     latency: float = 0.01
+    burst_mean: float = 0.25
+    burst_fraction: float = 0.0
+    blackout_start: float = 0.0
+    blackout_duration: float = 0.0
+
+    def occlusion(self) -> OcclusionConfig:
+        """The burst losses; ValueError on impossible settings."""
+        return OcclusionConfig(self.burst_mean, self.burst_fraction, self.blackout_start,
+                               self.blackout_duration)
+
+    def sensor(self, params: Params, seed: int) -> CameraPoseSensor:
+        """The sensor of this camera seeded by `seed`: the frames draw from
+        default_rng(seed) (as before the burst losses existed), the occlusions from a
+        child stream of the same seed (`numpy.random.SeedSequence.spawn`), so that
+        turning them on leaves every frame's pixel noise and drop draw as it was."""
+        sequence = np.random.SeedSequence(seed)
+        return CameraPoseSensor(self.emulator(params), np.random.default_rng(sequence),
+                                Occlusion(self.occlusion(),
+                                          np.random.default_rng(sequence.spawn(1)[0])))
 
     def emulator(self, params: Params) -> HoopCameraEmulator:
         """The camera emulator; ValueError on an impossible configuration."""
@@ -108,13 +131,17 @@ class CameraPoseSensor:
     """The emulator (camera, fiducials, pole occlusion, pixel noise, drops) and PnP with
     the pixel noise (at least MIN_PIXEL_SIGMA) as its sigma, warm-started from the pose
     the last two successful frames predict (`predicted_pose`; from the homography after
-    a failure or at the first frame). Counters: frames, dropped, pnp_failures."""
+    a failure or at the first frame); occlusion: the burst losses (None: none), whose
+    frames are lost too (DROPPED, message "occluded"). Counters: frames, dropped (the
+    occluded ones included), occluded, pnp_failures."""
 
-    def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator) -> None:
+    def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator,
+                 occlusion: Occlusion | None = None) -> None:
         self.emulator = emulator
         self.rng = rng
+        self.occlusion = occlusion
         self._poses: list[tuple[float, np.ndarray, np.ndarray]] = []  # the last two OK
-        self.frames = self.dropped = self.pnp_failures = 0
+        self.frames = self.dropped = self.occluded = self.pnp_failures = 0
 
     def frame(self, R_wh: np.ndarray, o_h: np.ndarray, R_wp: np.ndarray, o_p: np.ndarray,
               t_exposure: float) -> PoseFrame:
@@ -122,7 +149,12 @@ class CameraPoseSensor:
         (R_wp, o_p) (world, [m])."""
         self.frames += 1
         emulator = self.emulator
+        # The emulator draws its numbers whether or not the frame is occluded.
         observation = emulator.observe(R_wh, o_h, R_wp, o_p, self.rng, t_exposure=t_exposure)
+        if self.occlusion is not None and self.occlusion.occluded(t_exposure):
+            self.dropped += 1
+            self.occluded += 1
+            return PoseFrame(DROPPED, t_exposure, message="occluded")
         if observation is None:
             self.dropped += 1
             return PoseFrame(DROPPED, t_exposure, message="frame dropped")
