@@ -83,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=CONDITIONS)
     parser.add_argument("--duration", type=float, default=30.0, help="sim time per run [s]")
     parser.add_argument("--out", type=Path, default=Path("runs/camera-robustness"))
+    parser.add_argument("--no-degraded-reaction", action="store_true",
+                        help="the controller ignores the estimate's degraded flag")
     args = parser.parse_args(argv)
     seeds = args.seeds
     args.out.mkdir(parents=True, exist_ok=True)
@@ -97,9 +99,11 @@ def main(argv: list[str] | None = None) -> int:
             camera = camera_for(condition, seed)
             started = time.perf_counter()
             row = {"condition": condition, "seed": seed, "duration_s": args.duration,
-                   **run_point(camera, args.duration, seed)}
+                   **run_point(camera, args.duration, seed,
+                                degraded_reaction=not args.no_degraded_reaction)}
             row["wall_time"] = time.perf_counter() - started
             row["camera"] = dataclasses.asdict(camera)
+            row["degraded_reaction"] = not args.no_degraded_reaction
             row["camera_note"] = (f"blackout from {camera.blackout_start:.3f} s"
                                   if camera.blackout_duration else "")
             rows.append(row)

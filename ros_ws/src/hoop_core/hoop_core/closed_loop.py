@@ -23,6 +23,7 @@ import numpy as np
 
 from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import HoopController
+from hoop_core.control.degraded import DegradedHold, DegradedReaction
 from hoop_core.estimation.loop_estimators import (
     LoopEstimator,
     TruthSampleEstimator,
@@ -76,7 +77,7 @@ class LoopTiming:
 
 
 RECORDED = ("v_p", "u_p", "u_q", "xi", "eta", "hoop_estimate_error", "contact_normal",
-            "contact_friction_ratio")
+            "contact_friction_ratio", "degraded")
 
 
 def run_closed_loop(
@@ -89,13 +90,18 @@ def run_closed_loop(
     progress: Callable[[float], None] | None = None,
     record_contact: bool = True,
     estimator: LoopEstimator | None = None,
+    reaction: DegradedReaction | None = None,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
     domain or the controller its own. plant: a model (integrated at timing.plant_dt by
     timing.plant_method, `ModelPlant`) or a `Plant`. extra holds the RECORDED series per tick,
     the plant's diagnostics per tick (by their names) and `wall_time` [s]. contact_*
     (normal force [N], friction ratio) are the model's, from its accelerations, when
-    record_contact is set. estimator: the hoop estimator (default TruthSampleEstimator)."""
+    record_contact is set. estimator: the hoop estimator (default TruthSampleEstimator).
+    reaction: what the controller does with a degraded estimate (the estimator's
+    `degraded` attribute, False without one; `hoop_core.control.degraded`: softened
+    gains, the stop "safe hold: ..." when it lasts); None: the full gains whatever the
+    estimate. `degraded` is recorded per tick either way."""
     timing = timing or LoopTiming()
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
@@ -115,6 +121,7 @@ def run_closed_loop(
     for k in range(n_ticks + 1):
         t = k * T
         hoop = estimator.estimate(k, q, nu)
+        degraded = bool(getattr(estimator, "degraded", False))
         if hoop is None:
             q_est, nu_est = np.full(model.nq, np.nan), np.full(model.nv, np.nan)
             out = hold_output(model.m)
@@ -122,7 +129,11 @@ def run_closed_loop(
             q_est = np.concatenate([hoop[0], q[5:]])
             nu_est = np.concatenate([hoop[1], nu[2:]])
             try:
-                out = controller.step(t, q_est, nu_est)
+                gains = None if reaction is None else reaction.gains(t, degraded)
+                out = controller.step(t, q_est, nu_est, gains)
+            except DegradedHold as error:
+                reason = f"safe hold: {error} at t = {t:.3f} s"
+                break
             except (HoopControlDomainError, ValueError, np.linalg.LinAlgError) as error:
                 reason = f"controller: {error} at t = {t:.3f} s"
                 break
@@ -137,6 +148,7 @@ def run_closed_loop(
                             ("hoop_estimate_error",
                              np.concatenate([q_est[:5] - q[:5], nu_est[:2] - nu[:2]])),
                             ("contact_normal", normal), ("contact_friction_ratio", friction),
+                            ("degraded", degraded),
                             *step.diagnostics.items()):
             rows[name].append(value)
         if k == n_ticks:

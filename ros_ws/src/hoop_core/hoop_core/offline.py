@@ -25,6 +25,7 @@ from hoop_core.control.controller import (
     HoopController,
     paper_gamma_dot_d,
 )
+from hoop_core.control.degraded import DegradedReaction
 from hoop_core.control.pole_lqr import GAIN_SCHEDULES
 from hoop_core.control.zero_dynamics import ZERO_DYNAMICS_VARIANTS
 from hoop_core.estimation.loop_estimators import (
@@ -105,6 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--blackout", type=float, nargs=2, default=(0.0, 0.0),
                         metavar=("START", "DURATION"),
                         help="camera: a single outage from START [s] for DURATION [s]")
+    parser.add_argument("--no-degraded-reaction", action="store_true",
+                        help="camera: the controller ignores the estimate's degraded flag "
+                             "(default: softened gains while degraded, "
+                             "hoop_core.control.degraded)")
     parser.add_argument("--seed", type=int, default=0,
                         help="camera: noise, drop and occlusion seed")
     parser.add_argument("--out", type=Path, default=None,
@@ -180,8 +185,11 @@ def main(argv: list[str] | None = None) -> int:
         elapsed = time.perf_counter() - started
         log(f"  t = {t:6.2f} / {args.duration:.2f} s   real-time factor {t / elapsed:5.1f}")
 
+    reaction = (None if args.no_degraded_reaction or args.estimator != "camera"
+                else DegradedReaction(config.backstepping))
     run = run_closed_loop(plant, controller, q0, nu0, args.duration, timing,
-                          progress=None if args.quiet else progress, estimator=estimator)
+                          progress=None if args.quiet else progress, estimator=estimator,
+                          reaction=reaction)
     wall = float(run.extra["wall_time"])
     summary = summarize(run, params, args.pole_dofs, config.backstepping.gamma_dot_d,
                         config.backstepping.z_od, realtime_factor=run.t[-1] / wall)
@@ -190,6 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["physics"] = args.physics
     summary["estimator"] = args.estimator
     summary["estimation"] = estimation_summary(run)
+    summary["degraded_fraction"] = float(run.extra["degraded"].mean())
     save_timeseries(out / "timeseries.npz", run, args.pole_dofs)
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     (out / "config.json").write_text(json.dumps(

@@ -40,6 +40,7 @@ from pathlib import Path
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.control.degraded import DegradedReaction
 from hoop_core.estimation.loop_estimators import CameraLoopEstimator, estimation_summary
 from hoop_core.integrate import COMPLETED
 from hoop_core.model import HoopPoleModel
@@ -77,18 +78,25 @@ def failures(summary: dict) -> list[str]:
 
 
 def run_point(camera: CameraConfig, duration: float, seed: int,
-              progress: Callable[[float], None] | None = None) -> dict:
+              progress: Callable[[float], None] | None = None,
+              degraded_reaction: bool = True) -> dict:
     """One closed-loop run on `camera`: the summary's objective metrics, the failures,
-    the estimation RMS (last 10 s) and the estimator's frame counters."""
+    the estimation RMS (last 10 s), the estimator's frame counters and the fraction of
+    the ticks whose estimate was degraded; degraded_reaction: the controller softens its
+    gains on a degraded estimate (`hoop_core.control.degraded`), else it ignores the
+    flag."""
     params = Params.paper()
     model = HoopPoleModel(params, "xy_rxry")
     gamma_dot_d = paper_gamma_dot_d(params.r_p, params.l_h)
-    controller = HoopController(model, ControllerConfig.preset("default", gamma_dot_d))
+    config = ControllerConfig.preset("default", gamma_dot_d)
+    controller = HoopController(model, config)
+    reaction = DegradedReaction(config.backstepping) if degraded_reaction else None
     timing = LoopTiming()
     estimator = CameraLoopEstimator(model, timing.control_period, timing.ticks_per_frame,
                                     camera, seed)
     run = run_closed_loop(model, controller, *initial_state(model), duration, timing,
-                          progress=progress, record_contact=False, estimator=estimator)
+                          progress=progress, record_contact=False, estimator=estimator,
+                          reaction=reaction)
     summary = summarize(run, params, "xy_rxry", gamma_dot_d, 0.3, math.nan)
     estimation = estimation_summary(run)
     return {
@@ -101,6 +109,7 @@ def run_point(camera: CameraConfig, duration: float, seed: int,
         "psi_dot_est_rms": estimation["psi_rate_tail_rms"],
         "frames": dataclasses.asdict(estimator.estimator.counters),
         "pnp_failures": estimator.sensor.pnp_failures,
+        "degraded_fraction": float(run.extra["degraded"].mean()),
     }
 
 

@@ -86,13 +86,17 @@ class HoopController:
             else None
         )
 
-    def step(self, t: float, q: np.ndarray, nu: np.ndarray) -> ControlOutput:
-        """The input at time t [s] for the state (q, nu); raises HoopControlDomainError when
-        the backstepping law is undefined, ValueError on bad input."""
+    def step(self, t: float, q: np.ndarray, nu: np.ndarray,
+             gains: BacksteppingGains | None = None) -> ControlOutput:
+        """The input at time t [s] for the state (q, nu); gains: the backstepping gains of
+        this step (None: the config's; `hoop_core.control.degraded` softens them);
+        raises HoopControlDomainError when the backstepping law is undefined, ValueError
+        on bad input."""
         M_h, c_h, T_h, M_p, c_p = self.model.terms(q, nu)
         proj = projector(T_h)
         reduced = reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p)
-        hoop = backstepping_law(q[:5], nu[:2], self.config.backstepping, self.model.params.l_h)
+        hoop = backstepping_law(q[:5], nu[:2], gains or self.config.backstepping,
+                                self.model.params.l_h)
         u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
         if self.stabilizer is None:
             u_q = np.zeros(self.model.m)

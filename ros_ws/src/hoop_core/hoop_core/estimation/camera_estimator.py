@@ -37,6 +37,25 @@ covariance. `prior` (x (7), P (7, 7)) starts the filter at the first tick instea
 hand-over from an estimate that ran before the run (a run that starts on a steady
 orbit: its hoop was launched and watched before t = 0); with rate standard deviations
 below start_rate_std the estimate is there at once (`handover_prior`).
+
+Bursts of lost frames (issue #18; docs/vision.md, "Bursts"):
+- the filter's covariance grows with the model's sensitivity to the state while no
+  frame comes (`HoopFilterConfig.acceleration_jacobian`), and its innovation gate stays
+  on when it is stale (`gate_when_stale`): the first frames after a burst are checked
+  against a prediction whose uncertainty is honest;
+- re-acquisition: a frame the gate rejects starts a candidate track (`HoopFilter.
+  restarted`: a filter started on that frame, predicted under the same inputs). The
+  next frames go to both: one the main filter accepts drops the candidate (the rejected
+  frame was an outlier); one the main filter rejects but the candidate's own gate
+  accepts extends it; one both reject starts a new candidate on it. When
+  reacquire_frames consecutive frames rejected by the main filter are consistent with
+  the candidate (its first and the next reacquire_frames - 1), the candidate replaces
+  the filter (`FrameCounters.reacquired`): the prediction had drifted away and the
+  frames agree among themselves;
+- degraded: the estimate's standard deviation of a coordinate or rate exceeds its
+  `DEGRADED_STD` (what the controller tolerates, docs/vision.md), latched until all are
+  below `DEGRADED_CLEAR` times theirs (hysteresis, so that the flag does not chatter on
+  every frame).
 """
 
 from __future__ import annotations
@@ -60,10 +79,20 @@ Pose = tuple[np.ndarray, np.ndarray, np.ndarray]  # (R_wh, o_h, covariance (6, 6
 # HoopFilterConfig's (tuned for v_p alone). Paper scenario, 0.5 px, 10 ms, 30 s closed
 # loop: |gamma_dot - gamma_dot_d| <= 8.9e-3 rad/s with the default noise, 6.5e-3 with
 # this one (the truth-sample loop's figure).
-FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.01, 0.1))
+FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.01, 0.1), gate_when_stale=True,
+                                 acceleration_jacobian=True)
 # [rad/s]: the estimate is handed to the controller once the standard deviations of
 # (gamma_dot, psi_dot) are both below these (module docstring, "Start").
 START_RATE_STD = (0.05, 0.05)
+# [rad, m, rad/s] of q_c then nu_h (inf: not checked): the estimate is degraded when one
+# standard deviation exceeds its bound (module docstring; the figures: docs/vision.md,
+# "Bursts"): psi, phi 10 mrad (twice the objectives' bound on |psi|, |phi|), z_o 4 mm
+# (twice the 2 mm bound), gamma_dot 0.02 rad/s (twice the 0.01 rad/s bound) and
+# psi_dot 0.2 rad/s (4x the start rule's 0.05: the running filter's own psi_dot
+# deviation is 0.04 rad/s).
+DEGRADED_STD = (math.inf, 0.01, 0.004, math.inf, 0.01, 0.02, 0.2)
+DEGRADED_CLEAR = 0.5  # the flag clears once every deviation is below this x its bound
+REACQUIRE_FRAMES = 3  # consecutive gated but mutually consistent frames that reset the filter
 # The standard deviations of a running camera estimate [rad, m, rad/s] (q_c then nu_h):
 # about the filter's RMS errors over the last 10 s of the paper's 30 s run on the camera
 # (docs/vision.md), rounded up.
@@ -105,6 +134,7 @@ class FrameCounters:
     ik_rejected: int = 0
     gated: int = 0
     history_rejected: int = 0
+    reacquired: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """The counters by name."""
@@ -115,13 +145,15 @@ class FrameCounters:
 class HoopEstimate:
     """The estimate at a tick: q_c [rad, m] (gamma, theta unwrapped), nu_h = (gamma_dot,
     psi_dot) [rad/s], covariance (7, 7) of [q_c; nu_h] (None for an estimator without
-    one), stale, and age [s] of the last measurement."""
+    one), stale, age [s] of the last measurement, and degraded: too uncertain to
+    control on (`CameraHoopEstimator`, module docstring)."""
 
     q_c: np.ndarray
     nu_h: np.ndarray
     covariance: np.ndarray | None
     stale: bool
     age: float
+    degraded: bool = False
 
 
 @dataclass
@@ -130,7 +162,9 @@ class CameraHoopEstimator:
     of the frames; filter_config: the filter's tuning (its frame_period, history and
     stale threshold are set from the timing here); start_rate_std [rad/s]: the rates'
     standard deviations below which the estimate is given out; prior: the filter's
-    state at the first tick (None: from the first fused frame)."""
+    state at the first tick (None: from the first fused frame); degraded_std (7) and
+    degraded_clear: the degraded flag's bounds; reacquire_frames: the re-acquisition
+    rule's count (module docstring)."""
 
     model: HoopPoleModel
     control_period: float
@@ -139,6 +173,9 @@ class CameraHoopEstimator:
     filter_config: HoopFilterConfig = FILTER_CONFIG
     start_rate_std: tuple[float, float] = START_RATE_STD
     prior: Prior | None = None
+    degraded_std: tuple[float, ...] = DEGRADED_STD
+    degraded_clear: float = DEGRADED_CLEAR
+    reacquire_frames: int = REACQUIRE_FRAMES
     counters: FrameCounters = field(default_factory=FrameCounters, init=False)
     last_fused: list[tuple[int, ContactMeasurement]] = field(default_factory=list, init=False)
 
@@ -150,6 +187,12 @@ class CameraHoopEstimator:
             raise ValueError(f"ticks_per_frame must be >= 1, got {self.ticks_per_frame}")
         if not all(math.isfinite(s) and s > 0.0 for s in self.start_rate_std):
             raise ValueError(f"start_rate_std must be positive, got {self.start_rate_std}")
+        if len(self.degraded_std) != 7 or not all(s > 0.0 for s in self.degraded_std):
+            raise ValueError(f"degraded_std must be 7 positive bounds, got {self.degraded_std}")
+        if not 0.0 < self.degraded_clear <= 1.0:
+            raise ValueError(f"degraded_clear must lie in (0, 1], got {self.degraded_clear}")
+        if self.reacquire_frames < 1:
+            raise ValueError(f"reacquire_frames must be >= 1, got {self.reacquire_frames}")
         self.latency_ticks = latency_ticks(self.latency, T)
         frame_period = self.ticks_per_frame * T
         # Room for the latency and a late frame of two more periods in realtime.
@@ -172,6 +215,9 @@ class CameraHoopEstimator:
         self._propagator = HoopStatePropagator(self.model.params)  # the trapezoid's end
         self._pole_state: tuple[np.ndarray, np.ndarray] | None = None  # the last command's
         self._ready = False  # the rates are known (latched)
+        self._degraded = False
+        self._candidate: HoopFilter | None = None  # the re-acquisition's track
+        self._candidate_frames = 0  # consecutive gated frames consistent with it
 
     # ---- inputs ---------------------------------------------------------------------
     def advance(self, k: int, v_p: np.ndarray,
@@ -209,6 +255,8 @@ class CameraHoopEstimator:
             self._pole_state = (q_p, qp_dot)
             acceleration = self._trapezoid(u, start, (q_p, qp_dot))
         self.filter.predict(self._tick * T, dt, acceleration)
+        if self._candidate is not None:
+            self._candidate.predict(self._tick * T, dt, acceleration)
         self._tick = k
 
     def _trapezoid(self, u: np.ndarray, start: tuple[np.ndarray, np.ndarray],
@@ -313,11 +361,30 @@ class CameraHoopEstimator:
         f = self.filter
         rejected, gated = f.rejected_count, f.gated_count
         self._last_update = k_e
-        if f.update(k_e * self.control_period, meas.q_c, meas.covariance):
+        t_e = k_e * self.control_period
+        if f.update(t_e, meas.q_c, meas.covariance):
             c.fused += 1
             self.last_fused.append((k_e, meas))
+            self._candidate = None
         c.history_rejected += f.rejected_count - rejected
         c.gated += f.gated_count - gated
+        if f.gated_count > gated:
+            self._reacquire(t_e, meas)
+
+    def _reacquire(self, t_e: float, meas: ContactMeasurement) -> None:
+        """The main filter gated the measurement exposed at t_e [s]: the re-acquisition
+        rule (module docstring)."""
+        candidate = self._candidate
+        if candidate is not None and candidate.update(t_e, meas.q_c, meas.covariance):
+            self._candidate_frames += 1
+        else:
+            self._candidate = candidate = self.filter.restarted(t_e, meas.q_c, meas.covariance)
+            self._candidate_frames = 1
+        if self._candidate_frames >= self.reacquire_frames:
+            candidate.rejected_count = self.filter.rejected_count
+            candidate.gated_count = self.filter.gated_count
+            self.filter, self._candidate = candidate, None
+            self.counters.reacquired += 1
 
     # ---- output -----------------------------------------------------------------------
     @property
@@ -340,6 +407,8 @@ class CameraHoopEstimator:
         f = self.filter
         if not self.ready:
             return None
-        x = f.state
-        return HoopEstimate(q_c=x[:5], nu_h=x[5:], covariance=f.covariance, stale=f.stale,
-                            age=f.age_of_last_measurement)
+        x, P = f.state, f.covariance
+        ratio = float(np.max(np.sqrt(np.diag(P)) / np.asarray(self.degraded_std)))
+        self._degraded = ratio > (self.degraded_clear if self._degraded else 1.0)
+        return HoopEstimate(q_c=x[:5], nu_h=x[5:], covariance=P, stale=f.stale,
+                            age=f.age_of_last_measurement, degraded=self._degraded)

@@ -44,6 +44,9 @@ from hoop_core.params import Params
 
 _STAMP_EPS = 1e-9  # [s]: stamps closer than this are the same instant
 _ANGLES = list(ANGLE_INDICES)
+# Forward-difference steps of the hoop acceleration's Jacobian [rad, m, rad/s]: about
+# sqrt(machine epsilon) times the state's scale (1 rad, 0.3 m, 1 rad/s).
+_JACOBIAN_STEPS = (1e-7, 1e-7, 3e-8, 1e-7, 1e-7, 1e-7, 1e-7)
 # The mean hoop acceleration [rad/s^2] (2,) over a period of dt [s] from the state x (7,).
 HoopAcceleration = Callable[[np.ndarray, float], np.ndarray]
 
@@ -60,7 +63,13 @@ class HoopFilterConfig:
     frame_period [s] and stale_after_frames: `stale` once no measurement was accepted for
     more than stale_after_frames frames; gate: threshold on the normalized innovation
     squared (chi-square, 5 degrees of freedom) above which a measurement is rejected as
-    an outlier while the filter is not stale (None: no gating).
+    an outlier (None: no gating); gate_when_stale: gate a stale filter too (else a stale
+    filter takes any measurement; the camera estimator's re-acquisition rule needs the
+    gate on, issue #18); acceleration_jacobian: with a `HoopAcceleration`, the
+    covariance's linearization includes its dependence on the state (forward
+    differences, 7 more evaluations per propagation): the error of the model's
+    acceleration at a wrong state grows the prediction's error, which matters over a
+    run of lost frames (docs/vision.md, "Bursts").
     """
 
     accel_noise_density: tuple[float, float] = (0.05, 0.5)
@@ -71,6 +80,8 @@ class HoopFilterConfig:
     frame_period: float = 0.02
     stale_after_frames: int = 5
     gate: float | None = float(chi2.isf(1e-6, 5))
+    gate_when_stale: bool = False
+    acceleration_jacobian: bool = False
 
     def __post_init__(self) -> None:
         for name in ("accel_noise_density", "coordinate_noise_density", "initial_nu_h_std"):
@@ -119,6 +130,7 @@ class HoopFilter:
         self.rejected_count = 0  # measurements older than the history
         self.gated_count = 0  # measurements rejected by the innovation gate
         self.last_nis: float = math.nan  # normalized innovation squared of the last update
+        self.last_innovation_nis: float = math.nan  # of the last measurement, fused or gated
 
     # ---- state -------------------------------------------------------------------
     @property
@@ -171,9 +183,10 @@ class HoopFilter:
         return self.age_of_last_measurement > c.stale_after_frames * c.frame_period + _STAMP_EPS
 
     # ---- process model -------------------------------------------------------------
-    def _step(self, x: np.ndarray, P: np.ndarray, v_p: np.ndarray, dt: float
-              ) -> tuple[np.ndarray, np.ndarray]:
-        """(x, P) propagated by dt [s] under v_p held."""
+    def _step(self, x: np.ndarray, P: np.ndarray, v_p: np.ndarray, dt: float,
+              jacobian: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(x, P) propagated by dt [s] under v_p held; jacobian (2, 7): d v_p / d x when
+        v_p depends on the state (None: it does not)."""
         prop = self._propagator
         prop.correct(x[:5], x[5:])
         prop.predict(dt, v_p)
@@ -184,6 +197,8 @@ class HoopFilter:
         A[2, 4], A[2, 5] = -l_h * math.cos(phi) * gamma_dot, -l_h * math.sin(phi)
         A[3, 4], A[3, 5] = -l_h * math.sin(phi) / r_p * gamma_dot, l_h * math.cos(phi) / r_p
         A[4, 1], A[4, 5] = -math.cos(psi) * gamma_dot, -math.sin(psi)
+        if jacobian is not None:
+            A[5:, :] = jacobian
         Adt = A * dt
         F = np.eye(7) + Adt + 0.5 * Adt @ Adt
         AQ = A @ self._qc
@@ -195,10 +210,17 @@ class HoopFilter:
         """The estimate dt [s] after `node` under its input (None before initialization)."""
         if node.x is None:
             return None, None
-        v_p = node.v_p
+        v_p, jacobian = node.v_p, None
         if callable(v_p):
-            v_p = check_vector(v_p(node.x, dt), 2, "hoop acceleration")
-        return self._step(node.x, node.P, v_p, dt)
+            acceleration = v_p
+            v_p = check_vector(acceleration(node.x, dt), 2, "hoop acceleration")
+            if self.config.acceleration_jacobian:
+                jacobian = np.empty((2, 7))
+                for j, h in enumerate(_JACOBIAN_STEPS):
+                    x = node.x.copy()
+                    x[j] += h
+                    jacobian[:, j] = (acceleration(x, dt) - v_p) / h
+        return self._step(node.x, node.P, v_p, dt, jacobian)
 
     def _settle(self, last: int) -> None:
         """Compute the estimates of the nodes up to index `last` that are not."""
@@ -317,7 +339,9 @@ class HoopFilter:
             S = node.P[:5, :5] + R
             gain = np.linalg.solve(S, node.P[:5, :]).T  # P H^T S^-1, S symmetric
             nis = float(innovation @ np.linalg.solve(S, innovation))
-            if self.config.gate is not None and nis > self.config.gate and not self.stale:
+            self.last_innovation_nis = nis
+            gating = self.config.gate_when_stale or not self.stale
+            if self.config.gate is not None and nis > self.config.gate and gating:
                 self.gated_count += 1
                 return False
             self.last_nis = nis
@@ -329,6 +353,26 @@ class HoopFilter:
         self._current = i + 1  # the later estimates follow from the new one
         self._last_accepted = t_exposure
         return True
+
+    def restarted(self, t_exposure: float, q_c_meas: np.ndarray, R_meas: np.ndarray
+                  ) -> HoopFilter:
+        """A new filter of the same config started by the measurement (q_c_meas (5,),
+        R_meas (5, 5)) exposed at t_exposure [s] (within the history, at most the
+        filter time) as the first measurement starts one (the rates from the prior
+        initial_nu_h +- initial_nu_h_std), then predicted to the present under this
+        filter's inputs since t_exposure: a new track for the measurements this one's
+        gate rejects (the camera estimator's re-acquisition). ValueError outside the
+        history."""
+        if not self._nodes or not (self._nodes[0].t - _STAMP_EPS <= t_exposure
+                                   <= self.time + _STAMP_EPS):
+            raise ValueError(f"restart at t = {t_exposure:.6f} s: outside the filter's "
+                             "history")
+        i = self._node_at(t_exposure)
+        other = HoopFilter(self.params, self.config)
+        other._nodes = [_Node(n.t, None, None, n.v_p, n.dt) for n in self._nodes[i:]]
+        other._current = 1
+        other.update(t_exposure, q_c_meas, R_meas)  # the first: initializes it
+        return other
 
     def _node_at(self, t: float) -> int:
         """Index of a node at time t [s] with its estimate computed, splitting the period

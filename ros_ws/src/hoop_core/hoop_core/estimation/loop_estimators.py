@@ -87,6 +87,7 @@ class CameraLoopEstimator:
         self._poses = poses
         self._v_p = np.zeros(2)
         self._u: np.ndarray | None = None
+        self.degraded = False  # the last estimate's flag (HoopEstimate.degraded)
 
     def estimate(self, k: int, q: np.ndarray, nu: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -99,6 +100,7 @@ class CameraLoopEstimator:
             frame = self.sensor.frame(*poses, k * self._T)
             est.add_frame(k, (frame.R_wh, frame.o_h, frame.covariance) if frame.ok else None)
         estimate = est.fuse(k)
+        self.degraded = estimate is not None and estimate.degraded
         return None if estimate is None else (estimate.q_c, estimate.nu_h)
 
     def predict(self, k: int, v_p: np.ndarray, u: np.ndarray) -> None:

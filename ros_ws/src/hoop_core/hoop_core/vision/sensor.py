@@ -11,9 +11,10 @@ random numbers in the same order for the same seed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.stats import chi2
 
 from hoop_core.params import Params
 from hoop_core.vision.camera import (
@@ -24,7 +25,7 @@ from hoop_core.vision.camera import (
     look_at,
 )
 from hoop_core.vision.occlusion import Occlusion, OcclusionConfig
-from hoop_core.vision.pnp import so3_exp, so3_log, solve_pnp
+from hoop_core.vision.pnp import PnpResult, so3_exp, so3_log, solve_pnp
 
 OK, DROPPED, PNP_FAILED = "ok", "dropped", "pnp_failed"
 # [px]: the smallest pixel sigma of the PnP covariance, so that a noise-free camera still
@@ -108,6 +109,16 @@ class PoseFrame:
         return self.status == OK
 
 
+# The reprojection's sum of squares over sigma^2 is chi-square with 2 n - 6 degrees of
+# freedom at the right pose; a pose beyond this tail probability is a wrong minimum.
+FIT_TAIL = 1e-6
+
+
+def _fits(pose: PnpResult, n: int, sigma: float) -> bool:
+    """The PnP pose of n fiducials explains their pixels within the noise sigma [px]."""
+    return pose.success and n * pose.rms_px**2 / sigma**2 <= chi2.isf(FIT_TAIL, 2 * n - 6)
+
+
 def predicted_pose(poses: list[tuple[float, np.ndarray, np.ndarray]], t: float
                    ) -> tuple[np.ndarray, np.ndarray] | None:
     """The PnP warm start at exposure t [s] from the last successful poses (t_i, R_wh,
@@ -132,8 +143,10 @@ class CameraPoseSensor:
     the pixel noise (at least MIN_PIXEL_SIGMA) as its sigma, warm-started from the pose
     the last two successful frames predict (`predicted_pose`; from the homography after
     a failure or at the first frame); occlusion: the burst losses (None: none), whose
-    frames are lost too (DROPPED, message "occluded"). Counters: frames, dropped (the
-    occluded ones included), occluded, pnp_failures."""
+    frames are lost too (DROPPED, message "occluded"). A warm-started PnP whose
+    reprojection error does not fit the pixel noise (`_fits`) is solved again from the
+    homography, and fails if that does not fit either. Counters: frames, dropped (the
+    occluded ones included), occluded, pnp_failures, restarts (from the homography)."""
 
     def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator,
                  occlusion: Occlusion | None = None) -> None:
@@ -141,7 +154,7 @@ class CameraPoseSensor:
         self.rng = rng
         self.occlusion = occlusion
         self._poses: list[tuple[float, np.ndarray, np.ndarray]] = []  # the last two OK
-        self.frames = self.dropped = self.occluded = self.pnp_failures = 0
+        self.frames = self.dropped = self.occluded = self.pnp_failures = self.restarts = 0
 
     def frame(self, R_wh: np.ndarray, o_h: np.ndarray, R_wp: np.ndarray, o_p: np.ndarray,
               t_exposure: float) -> PoseFrame:
@@ -158,10 +171,19 @@ class CameraPoseSensor:
         if observation is None:
             self.dropped += 1
             return PoseFrame(DROPPED, t_exposure, message="frame dropped")
-        pose = solve_pnp(observation.pixels, observation.ids, emulator.camera, emulator.layout,
-                         predicted_pose(self._poses, t_exposure),
-                         max(emulator.pixel_noise, MIN_PIXEL_SIGMA))
+        sigma = max(emulator.pixel_noise, MIN_PIXEL_SIGMA)
+        args = (observation.pixels, observation.ids, emulator.camera, emulator.layout)
+        start = predicted_pose(self._poses, t_exposure)
+        pose = solve_pnp(*args, start, sigma)
         visible = len(observation.ids)
+        if start is not None and not _fits(pose, visible, sigma):
+            # A warm start far from the pose (after lost frames the last pose is old) can
+            # end in a wrong local minimum: start again from the homography.
+            self.restarts += 1
+            pose = solve_pnp(*args, None, sigma)
+            if pose.success and not _fits(pose, visible, sigma):
+                pose = replace(pose, success=False, message=(
+                    f"reprojection error {pose.rms_px:.3g} px RMS is not the pixel noise's"))
         if not pose.success:
             self.pnp_failures += 1
             self._poses = []

@@ -1,0 +1,91 @@
+"""What the controller does with a degraded hoop estimate (issue #18).
+
+The camera estimate is degraded when its uncertainty is too large to control on
+(`hoop_core.estimation.camera_estimator`: a run of lost frames, a re-acquisition that
+has not converged yet). The estimate is then the model's prediction under the applied
+input (the filter coasts), which is good for a while but drifts, and the frames that
+come back correct it with a jump. Acting on it with the full gains of the hoop law
+(16)-(22) turns the drift and the jump into large hoop accelerations v_p, hence pole
+forces (14); so while degraded the backstepping gains k_eta1, k_eta2, k_xi are scaled
+down by `gain_scale` (the law's structure, and its proposition's sign conditions, are
+kept: every gain stays positive), and once the estimate is good again the scale
+returns to 1 linearly over `recovery` seconds, so that the return is no step either.
+A degraded estimate that lasts more than `hold_after` seconds hands the pole to the
+safe hold (`hoop_core.control.safe_hold`): the estimate has not come back, the loop
+stops acting on it and says why.
+
+`DegradedReaction.gains(t, degraded)` is called once per control tick, before the
+controller's step, with the tick's time and the estimate's flag; it returns the gains
+for the step, or raises `DegradedHold` when the hold takes over.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from hoop_core.control.backstepping import BacksteppingGains
+
+
+class DegradedHold(RuntimeError):
+    """The estimate stayed degraded for longer than hold_after: the safe hold's turn."""
+
+
+@dataclass(frozen=True)
+class DegradedPolicy:
+    """gain_scale in (0, 1]: factor on the backstepping gains while degraded; recovery
+    [s] >= 0: back to the full gains once the estimate is good (linear ramp);
+    hold_after [s] > 0: degraded this long -> safe hold (inf: never)."""
+
+    gain_scale: float = 0.5
+    recovery: float = 0.5
+    hold_after: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.gain_scale <= 1.0:
+            raise ValueError(f"gain_scale must lie in (0, 1], got {self.gain_scale}")
+        if not (math.isfinite(self.recovery) and self.recovery >= 0.0):
+            raise ValueError(f"recovery must be non-negative [s], got {self.recovery}")
+        if not self.hold_after > 0.0:
+            raise ValueError(f"hold_after must be positive [s], got {self.hold_after}")
+
+
+def scaled_gains(gains: BacksteppingGains, scale: float) -> BacksteppingGains:
+    """The gains k_eta1, k_eta2 and k_xi multiplied by scale (targets and the xi_1
+    saturation unchanged)."""
+    return replace(gains, k_eta1=gains.k_eta1 * scale, k_eta2=gains.k_eta2 * scale,
+                   k_xi=tuple(k * scale for k in gains.k_xi))
+
+
+@dataclass
+class DegradedReaction:
+    """The reaction of one run (module docstring): `nominal` gains, the `policy`;
+    `scale` is the factor of the last tick, `degraded_since` [s] when the current
+    degraded spell began (None: not degraded), `ticks_degraded` counts them."""
+
+    nominal: BacksteppingGains
+    policy: DegradedPolicy = field(default_factory=DegradedPolicy)
+    scale: float = field(default=1.0, init=False)
+    degraded_since: float | None = field(default=None, init=False)
+    ticks_degraded: int = field(default=0, init=False)
+    _t: float | None = field(default=None, init=False)
+
+    def gains(self, t: float, degraded: bool) -> BacksteppingGains:
+        """The backstepping gains for the tick at t [s] whose estimate is (not)
+        degraded; DegradedHold once degraded for longer than policy.hold_after."""
+        p = self.policy
+        dt = 0.0 if self._t is None else t - self._t
+        self._t = t
+        if degraded:
+            self.ticks_degraded += 1
+            if self.degraded_since is None:
+                self.degraded_since = t
+            if t - self.degraded_since > p.hold_after:
+                raise DegradedHold(f"hoop estimate degraded for {t - self.degraded_since:.3f} s "
+                                   f"(since t = {self.degraded_since:.3f} s)")
+            self.scale = p.gain_scale
+        else:
+            self.degraded_since = None
+            step = math.inf if p.recovery == 0.0 else (1.0 - p.gain_scale) * dt / p.recovery
+            self.scale = min(1.0, self.scale + step)
+        return self.nominal if self.scale == 1.0 else scaled_gains(self.nominal, self.scale)
