@@ -8,11 +8,19 @@ import math
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
+from hoop_core.closed_loop import run_closed_loop
+from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.control.degraded import DegradedHold, DegradedPolicy, DegradedReaction
+from hoop_core.estimation.camera_estimator import REACQUIRE_FRAMES, CameraHoopEstimator
+from hoop_core.estimation.camera_replay import contact_error
+from hoop_core.estimation.loop_estimators import TruthSampleEstimator
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
 from hoop_core.scenario import initial_state
 from hoop_core.vision.occlusion import Occlusion, OcclusionConfig
+from hoop_core.vision.pnp import so3_exp
 from hoop_core.vision.sensor import CameraConfig
 
 FRAME = 0.02  # [s]: 50 Hz
@@ -106,3 +114,223 @@ def test_sensor_occlusion_leaves_the_frames_stream() -> None:
             lost += 1
             assert b.message == "occluded"
     assert lost == bursty.occluded == bursty.dropped and 20 < lost < 80
+
+
+# ---- the estimator through a burst (open loop along a recorded run) ---------------------
+
+T, TPF = 0.005, 4
+
+
+@pytest.fixture(scope="module")
+def truth_run():
+    """3 s of the default loop on the truth samples (the paper's start): the true states
+    the frames are taken of."""
+    model = HoopPoleModel(PARAMS, "xy_rxry")
+    config = ControllerConfig.preset("default", paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h))
+    run = run_closed_loop(model, HoopController(model, config), *initial_state(model), 3.0,
+                          record_contact=False)
+    return model, run
+
+
+def _rotated_about_pole(model: HoopPoleModel, q: np.ndarray, angle: float):
+    """The true hoop pose of q turned by `angle` [rad] about the pole's axis: another
+    contact configuration (the pole is a cylinder), gamma moved by about `angle`."""
+    R_wh, o_h = model.hoop_pose_world(q)
+    R_wp, o_p = model.pole_pose_world(q)
+    turn = so3_exp(angle * R_wp[:, 2])
+    return turn @ R_wh, o_p + turn @ (o_h - o_p)
+
+
+def _replay(model, run, camera: CameraConfig, seed: int = 0, frame_edit=None,
+            v_p_bias=None):
+    """The camera estimator along the run (as camera_replay, with the sensor of
+    `camera`); frame_edit(k, q) -> a pose (R_wh, o_h) replacing the true one of tick k
+    (None: keep it); v_p_bias(t) -> an acceleration error added to the prediction's
+    v_p, the filter predicting with v_p alone where it is not None (the prediction then
+    drifts away from the truth). Returns (estimator, per tick (t, error, P, degraded))."""
+    sensor = camera.sensor(model.params, seed)
+    est = CameraHoopEstimator(model, T, TPF, camera.latency)
+    log = []
+    for k in range(run.t.size):
+        q, nu = run.q[k], run.nu[k]
+        v_p = run.extra["v_p"][k - 1] if k else np.zeros(2)
+        bias = None if v_p_bias is None else v_p_bias(run.t[k])
+        if bias is not None:
+            est.advance(k, v_p + bias)
+        else:
+            est.advance(k, v_p, None if k == 0 else (run.u[k - 1], q[5:], nu[2:]))
+        est.pole(k, q[5:])
+        if k % TPF == 0:
+            pose = (frame_edit(k, q) if frame_edit else None) or model.hoop_pose_world(q)
+            f = sensor.frame(*pose, *model.pole_pose_world(q), run.t[k])
+            est.add_frame(k, (f.R_wh, f.o_h, f.covariance) if f.ok else None)
+        e = est.fuse(k)
+        if e is not None:
+            truth = np.concatenate([q[:5], nu[:2]])
+            log.append((run.t[k], contact_error(np.concatenate([e.q_c, e.nu_h]), truth),
+                        e.covariance, e.degraded))
+    return est, log
+
+
+def _at(log, t: float):
+    return next(row for row in log if abs(row[0] - t) < 1e-9)
+
+
+def test_covariance_grows_while_no_frame_comes(truth_run) -> None:
+    """Through a 1 s blackout the uncertainty grows at every tick: log det P (the volume
+    of the uncertainty ellipsoid) and the deviations of gamma and theta (the coordinates
+    along the orbit, which nothing restores). The other deviations oscillate with the
+    hoop's wobble (the model's state Jacobian turns uncertainty between coordinates),
+    so they are not monotone; the last frame before the blackout is exposed at 0.98 s
+    and fused at 0.99 s."""
+    model, run = truth_run
+    _, log = _replay(model, run, CameraConfig(blackout_start=1.0, blackout_duration=1.0))
+    spell = [row for row in log if 0.99 < row[0] < 2.0095]  # the frame of 2.0 s: at 2.01
+    logdet = [np.linalg.slogdet(P)[1] for _, _, P, _ in spell]
+    assert all(np.diff(logdet) > 0.0)
+    for i in (0, 3):
+        std = [math.sqrt(P[i, i]) for _, _, P, _ in spell]
+        assert all(np.diff(std) >= 0.0)
+    grown = np.sqrt(np.diag(spell[-1][2]) / np.diag(spell[0][2]))
+    assert (grown > 2.0).all()  # every deviation at least doubled over the second
+
+
+def test_nees_over_a_burst_is_not_overconfident(truth_run) -> None:
+    """Over 8 pixel-noise seeds, the normalized estimation error squared e^T P^-1 e at
+    the end of a 0.5 s blackout (the worst point of a burst twice the 250 ms mean) is
+    within the chi-square bound of a consistent filter: its sum over the seeds is below
+    the 99.9 % quantile of chi-square with 7 x 8 degrees of freedom (an overconfident
+    covariance, as the one without the state Jacobian after 1 s, fails this). The
+    filter is conservative there (docs/vision.md: mean NEES about 2 for 7), which this
+    bound allows: it is the side that keeps the gate from rejecting good frames."""
+    model, run = truth_run
+    camera = CameraConfig(blackout_start=1.0, blackout_duration=0.5)
+    nees = []
+    for seed in range(8):
+        _, log = _replay(model, run, camera, seed)
+        _, error, P, _ = _at(log, 1.5)
+        nees.append(float(error @ np.linalg.solve(P, error)))
+    assert sum(nees) < chi2.isf(1e-3, 7 * len(nees))
+
+
+def test_gate_rejects_an_outlier_and_accepts_consistent_frames(truth_run) -> None:
+    """A single frame turned by 50 mrad about the pole (a contact configuration, so the
+    inverse kinematics takes it; gamma's deviation is 0.3 mrad) is gated; the frames
+    around it are fused, no re-acquisition starts from one outlier, and the estimate
+    does not move."""
+    model, run = truth_run
+    outlier = 200  # tick 200, t = 1 s
+
+    def edit(k, q):
+        return _rotated_about_pole(model, q, 0.05) if k == outlier else None
+
+    est, log = _replay(model, run, CameraConfig(), frame_edit=edit)
+    c = est.counters
+    assert c.gated == 1 and c.reacquired == 0
+    assert c.ik_rejected == 0
+    assert c.fused == c.received - 2  # the outlier, and the frame of 3 s due after the end
+    assert max(abs(row[1][0]) for row in log if row[0] >= 1.0) < 2e-3
+
+
+def test_reacquisition_after_a_burst_where_the_truth_moved_away(truth_run) -> None:
+    """During a 0.3 s blackout the filter predicts with a 3 rad/s^2 error on gamma_dd
+    (its model wrong: the truth moves away from the prediction by about 0.13 rad in
+    gamma and 0.9 rad/s in gamma_dot, far outside its covariance). The frames after the
+    burst are gated; REACQUIRE_FRAMES of them, consistent among themselves, restart the
+    filter on them, and the estimate is back on the truth."""
+    model, run = truth_run
+
+    def bias(t: float):
+        return np.array([3.0, 0.0]) if 1.0 <= t < 1.3 else None
+
+    est, log = _replay(model, run, CameraConfig(blackout_start=1.0, blackout_duration=0.3),
+                       v_p_bias=bias)
+    c = est.counters
+    assert c.reacquired == 1 and c.gated >= REACQUIRE_FRAMES
+    assert abs(_at(log, 1.3)[1][0]) > 0.1  # the prediction was off when frames came back
+    after = [row for row in log if row[0] >= 1.5]
+    assert max(abs(row[1][0]) for row in after) < 2e-3
+    assert max(abs(row[1][5]) for row in after) < 0.05
+
+
+def test_degraded_rises_in_a_long_blackout_and_clears_after(truth_run) -> None:
+    """A 1.5 s blackout from 1 s: the flag is down before, rises while the frames are
+    missing, and is down again within 0.2 s of their return (the first frames bring the
+    deviations back under DEGRADED_CLEAR x DEGRADED_STD)."""
+    model, run = truth_run
+    _, log = _replay(model, run, CameraConfig(blackout_start=1.0, blackout_duration=1.5))
+    assert not any(d for t, _, _, d in log if t < 1.0)
+    rising = [t for t, _, _, d in log if d]
+    assert rising and 1.0 < rising[0] < 2.5
+    assert not any(d for t, _, _, d in log if t >= 2.7)
+    assert all(d for t, _, _, d in log if rising[0] <= t < 2.5)  # latched through the spell
+
+
+# ---- the controller's reaction ------------------------------------------------------------
+
+def test_degraded_reaction_softens_ramps_back_and_holds() -> None:
+    """Degraded: the backstepping gains scaled by gain_scale; good again: back to the
+    nominal gains linearly over `recovery`; degraded for longer than hold_after: the
+    safe hold's turn (DegradedHold, saying since when)."""
+    nominal = ControllerConfig.preset("default", 1.0).backstepping
+    reaction = DegradedReaction(nominal, DegradedPolicy(gain_scale=0.5, recovery=0.5,
+                                                        hold_after=1.0))
+    assert reaction.gains(0.0, False) is nominal
+    soft = reaction.gains(0.005, True)
+    assert soft.k_eta1 == 0.5 * nominal.k_eta1 and soft.k_eta2 == 0.5 * nominal.k_eta2
+    assert soft.k_xi == tuple(0.5 * k for k in nominal.k_xi)
+    assert (soft.gamma_dot_d, soft.z_od, soft.xi1_saturation) == (
+        nominal.gamma_dot_d, nominal.z_od, nominal.xi1_saturation)
+    t, scales = 0.005, []
+    while reaction.scale < 1.0:
+        t += 0.005
+        scales.append(reaction.gains(t, False).k_eta1 / nominal.k_eta1)
+    assert np.all(np.diff(scales) > 0.0) and t == pytest.approx(0.505)
+    assert reaction.gains(t + 0.005, False) is nominal
+    reaction.gains(1.0, True)
+    reaction.gains(1.9, True)
+    with pytest.raises(DegradedHold, match="since t = 1.000 s"):
+        reaction.gains(2.01, True)
+    for bad in ({"gain_scale": 0.0}, {"gain_scale": 1.5}, {"recovery": -1.0},
+                {"hold_after": 0.0}):
+        with pytest.raises(ValueError):
+            DegradedPolicy(**bad)
+
+
+class _FlaggedTruth(TruthSampleEstimator):
+    """The truth samples, flagged degraded over [start, end) [s]."""
+
+    def __init__(self, model, start: float, end: float) -> None:
+        super().__init__(model, T, TPF)
+        self.window, self.degraded = (start, end), False
+
+    def estimate(self, k, q, nu):
+        self.degraded = self.window[0] <= k * T < self.window[1]
+        return super().estimate(k, q, nu)
+
+
+def test_closed_loop_reacts_to_the_flag() -> None:
+    """run_closed_loop with a reaction: while the estimate is flagged the hoop law runs
+    on the softened gains (v_p differs from the loop that ignores the flag, which is the
+    same as the one without a reaction), the flag is recorded, and a flag that lasts
+    stops the run in the safe hold with the reason."""
+    model = HoopPoleModel(PARAMS, "xy_rxry")
+    config = ControllerConfig.preset("default", paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h))
+
+    def loop(reaction, start=0.3, end=0.5, duration=0.6):
+        return run_closed_loop(model, HoopController(model, config), *initial_state(model),
+                               duration, record_contact=False,
+                               estimator=_FlaggedTruth(model, start, end), reaction=reaction)
+
+    plain = loop(None)
+    soft = loop(DegradedReaction(config.backstepping))
+    t = soft.t
+    flagged = (t >= 0.3 - 1e-9) & (t < 0.5 - 1e-9)
+    assert np.array_equal(soft.extra["degraded"], flagged)
+    before = t < 0.3 - 1e-9
+    np.testing.assert_array_equal(soft.extra["v_p"][before], plain.extra["v_p"][before])
+    assert not np.allclose(soft.extra["v_p"][flagged], plain.extra["v_p"][flagged])
+    held = loop(DegradedReaction(config.backstepping, DegradedPolicy(hold_after=0.1)),
+                end=1.0)
+    assert held.stop_reason.startswith("safe hold: hoop estimate degraded for 0.10")
+    assert 0.39 < held.t[-1] < 0.405  # the last tick recorded: the one before the hold
