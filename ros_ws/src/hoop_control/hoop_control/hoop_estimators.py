@@ -152,12 +152,14 @@ class CameraEstimator:
         return self.core.stale
 
     def values(self) -> dict[str, object]:
-        """Diagnostics: the frame counters, stale, the age of the last fused frame and
-        the estimate's standard deviations of gamma_dot and psi_dot."""
+        """Diagnostics: the frame counters (frames_reacquired: re-acquisitions after a
+        burst), stale, degraded (too uncertain to control on), the age of the last fused
+        frame and the estimate's standard deviations of gamma_dot and psi_dot."""
         values: dict[str, object] = {f"frames_{k}": v
                                      for k, v in self.core.counters.as_dict().items()}
         values["estimator_stale"] = self.core.stale
         e = self.estimate
+        values["estimator_degraded"] = e is not None and e.degraded
         values["measurement_age"] = math.inf if e is None else e.age
         if e is not None:
             values.update(gamma_dot_std=math.sqrt(e.covariance[5, 5]),

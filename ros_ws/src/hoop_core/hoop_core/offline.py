@@ -206,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
          "timing": dataclasses.asdict(timing), "pole_dofs": args.pole_dofs,
          "initial_q": q0.tolist(), "initial_nu": nu0.tolist(), "duration": args.duration,
          "physics": args.physics, "plant": plant_settings, "estimator": args.estimator,
-         "camera": dataclasses.asdict(camera), "seed": args.seed},
+         "camera": dataclasses.asdict(camera), "seed": args.seed,
+         "degraded_reaction": None if reaction is None else dataclasses.asdict(reaction.policy)},
         indent=2) + "\n")
     if not args.no_figures:
         from hoop_core.report.figures import write_figures

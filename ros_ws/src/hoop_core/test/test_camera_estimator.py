@@ -316,9 +316,10 @@ def test_vision_sweep_arguments(capsys) -> None:
 @pytest.mark.slow
 def test_vision_sweep_over_seeds_gives_the_failing_levels_distribution(tmp_path) -> None:
     """2 seeds, 2 drop rates, 24 s runs (the objectives' window then starts after the
-    spin-up): seed 0 leaves the law's domain at 40 % drops during the spin-up, seed 1 meets
-    the objectives there and fails at 98 % (docs/vision.md); the summary is rebuilt here
-    from the runs, and the runs do not depend on the number of workers."""
+    spin-up): both seeds meet the objectives at 40 % drops and fail at 98 % (before the
+    PnP restart of issue #18 seed 0 left the law's domain at 40 %: docs/vision.md); the
+    summary is rebuilt here from the runs, and the runs do not depend on the number of
+    workers."""
     from hoop_core.vision_sweep import main, sweep
 
     out, levels, seeds = tmp_path / "sweep", (0.4, 0.98), (0, 1)
@@ -333,8 +334,8 @@ def test_vision_sweep_over_seeds_gives_the_failing_levels_distribution(tmp_path)
         assert [r["level"] for r in runs] == list(levels[:len(runs)])
         assert all(r["ok"] for r in runs[:-1])
         first_failing[seed] = None if runs[-1]["ok"] else runs[-1]["level"]
-    assert first_failing == {0: 0.4, 1: 0.98}
-    assert any("stopped" in f for f in rows[0]["failures"])
+    assert first_failing == {0: 0.98, 1: 0.98}
+    assert any("stopped" in f for f in rows[1]["failures"])
     assert [(p["seed"], p["last_met"], p["first_failing"]) for p in data["per_seed"]] == [
         (seed, None if level == levels[0] else levels[levels.index(level) - 1], level)
         for seed, level in first_failing.items()]
@@ -347,10 +348,10 @@ def test_vision_sweep_over_seeds_gives_the_failing_levels_distribution(tmp_path)
         (level, sum(r["level"] == level for r in rows),
          sum(r["ok"] for r in rows if r["level"] == level),
          sum(r["ok"] for r in rows if r["level"] == level) / len(seeds)) for level in levels]
-    assert summary["levels"][0]["fraction_met"] == 0.5  # seed 1 of the two
+    assert summary["levels"][0]["fraction_met"] == 1.0
     table = (out / "sweep.md").read_text()
-    assert "| drop_rate | 0.4 | 0.98 | 0.4 | 0.4 | 0.98 | 2 of 2 |" in table
-    assert "| drop_rate | 0.4 | 2 | 1 | 0.50 |" in table
+    assert "| drop_rate | 0.98 | 0.98 | 0.98 | 0.98 | 0.98 | 2 of 2 |" in table
+    assert "| drop_rate | 0.4 | 2 | 2 | 1.00 |" in table
 
     def physics(run: dict) -> dict:
         return {k: v for k, v in run.items() if k != "wall_time"}
