@@ -70,8 +70,8 @@ def summary_table(rows: list[dict]) -> str:
     lines += ["", "| condition | seed | camera | fails on |", "|---|---|---|---|"]
     for r in rows:
         if r["failures"]:
-            lines.append(f"| {r['condition']} | {r['seed']} | {r['camera_note']} | "
-                         f"{'; '.join(r['failures'])} |")
+            fails = "; ".join(r["failures"]).replace("|", "\\|")
+            lines.append(f"| {r['condition']} | {r['seed']} | {r['camera_note']} | {fails} |")
     return "\n".join(lines) + "\n"
 
 
@@ -81,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=parse_seeds, default=tuple(range(20)),
                         help="N, A-B or a comma list")
     parser.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=CONDITIONS)
+    parser.add_argument("--summary-only", action="store_true",
+                        help="rewrite summary.md from runs.jsonl without running")
     parser.add_argument("--duration", type=float, default=30.0, help="sim time per run [s]")
     parser.add_argument("--out", type=Path, default=Path("runs/camera-robustness"))
     parser.add_argument("--no-degraded-reaction", action="store_true",
@@ -92,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [json.loads(line) for line in log_path.read_text().splitlines()] \
         if log_path.exists() else []
     done = {(r["condition"], r["seed"]) for r in rows}
-    for condition in args.conditions:
+    for condition in () if args.summary_only else args.conditions:
         for seed in seeds:
             if (condition, seed) in done:
                 continue
