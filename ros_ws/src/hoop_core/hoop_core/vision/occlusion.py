@@ -45,9 +45,9 @@ class OcclusionConfig:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mean_burst) and self.mean_burst > 0.0):
-            raise ValueError(f"burst mean_burst must be positive [s], got {self.mean_burst}")
+            raise ValueError(f"burst_mean (mean_burst) must be positive [s], got {self.mean_burst}")
         if not 0.0 <= self.occluded_fraction < 1.0:
-            raise ValueError(f"burst occluded_fraction must lie in [0, 1), got "
+            raise ValueError(f"burst_fraction (occluded_fraction) must lie in [0, 1), got "
                              f"{self.occluded_fraction}")
         if not math.isfinite(self.blackout_start):
             raise ValueError(f"blackout_start must be finite [s], got {self.blackout_start}")
