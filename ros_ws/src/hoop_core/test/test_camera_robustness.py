@@ -311,9 +311,9 @@ class _FlaggedTruth(TruthSampleEstimator):
 
 def test_closed_loop_reacts_to_the_flag() -> None:
     """run_closed_loop with a reaction: while the estimate is flagged the hoop law runs
-    on the softened gains (v_p differs from the loop that ignores the flag, which is the
-    same as the one without a reaction), the flag is recorded, and a flag that lasts
-    stops the run in the safe hold with the reason."""
+    on the softened gains (v_p differs from the loop without a reaction), the default
+    policy keeps the nominal gains (the same v_p), the flag is recorded, and a flag that
+    lasts stops the run in the safe hold with the reason."""
     model = HoopPoleModel(PARAMS, "xy_rxry")
     config = ControllerConfig.preset("default", paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h))
 
@@ -323,13 +323,15 @@ def test_closed_loop_reacts_to_the_flag() -> None:
                                estimator=_FlaggedTruth(model, start, end), reaction=reaction)
 
     plain = loop(None)
-    soft = loop(DegradedReaction(config.backstepping))
+    soft = loop(DegradedReaction(config.backstepping, DegradedPolicy(gain_scale=0.5)))
     t = soft.t
     flagged = (t >= 0.3 - 1e-9) & (t < 0.5 - 1e-9)
     assert np.array_equal(soft.extra["degraded"], flagged)
     before = t < 0.3 - 1e-9
     np.testing.assert_array_equal(soft.extra["v_p"][before], plain.extra["v_p"][before])
     assert not np.allclose(soft.extra["v_p"][flagged], plain.extra["v_p"][flagged])
+    kept = loop(DegradedReaction(config.backstepping))
+    np.testing.assert_array_equal(kept.extra["v_p"], plain.extra["v_p"])
     held = loop(DegradedReaction(config.backstepping, DegradedPolicy(hold_after=0.1)),
                 end=1.0)
     assert held.stop_reason.startswith("safe hold: hoop estimate degraded for 0.10")

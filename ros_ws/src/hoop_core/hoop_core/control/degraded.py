@@ -5,14 +5,16 @@ The camera estimate is degraded when its uncertainty is too large to control on
 has not converged yet). The estimate is then the model's prediction under the applied
 input (the filter coasts), which is good for a while but drifts, and the frames that
 come back correct it with a jump. Acting on it with the full gains of the hoop law
-(16)-(22) turns the drift and the jump into large hoop accelerations v_p, hence pole
-forces (14); so while degraded the backstepping gains k_eta1, k_eta2, k_xi are scaled
-down by `gain_scale` (the law's structure, and its proposition's sign conditions, are
-kept: every gain stays positive), and once the estimate is good again the scale
-returns to 1 linearly over `recovery` seconds, so that the return is no step either.
-A degraded estimate that lasts more than `hold_after` seconds hands the pole to the
-safe hold (`hoop_core.control.safe_hold`): the estimate has not come back, the loop
-stops acting on it and says why.
+(16)-(22) could turn the drift and the jump into large hoop accelerations v_p, hence
+pole forces (14); so while degraded the backstepping gains k_eta1, k_eta2, k_xi can be
+scaled down by `gain_scale` (the law's structure, and its proposition's sign
+conditions, are kept: every gain stays positive), returning to 1 linearly over
+`recovery` seconds once the estimate is good again, so that the return is no step
+either. Measured (docs/vision.md, "Bursts"): softening by 0.5 made the loop worse
+through bursts (larger psi excursions on the same seeds), so the default keeps the
+gains (gain_scale 1) and the reaction is the hold: a degraded estimate that lasts more than `hold_after` seconds
+hands the pole to the safe hold (`hoop_core.control.safe_hold`): the estimate has not
+come back, the loop stops acting on it and says why.
 
 `DegradedReaction.gains(t, degraded)` is called once per control tick, before the
 controller's step, with the tick's time and the estimate's flag; it returns the gains
@@ -37,7 +39,7 @@ class DegradedPolicy:
     [s] >= 0: back to the full gains once the estimate is good (linear ramp);
     hold_after [s] > 0: degraded this long -> safe hold (inf: never)."""
 
-    gain_scale: float = 0.5
+    gain_scale: float = 1.0
     recovery: float = 0.5
     hold_after: float = 3.0
 
