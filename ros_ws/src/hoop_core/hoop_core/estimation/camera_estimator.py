@@ -256,7 +256,11 @@ class CameraHoopEstimator:
             acceleration = self._trapezoid(u, start, (q_p, qp_dot))
         self.filter.predict(self._tick * T, dt, acceleration)
         if self._candidate is not None:
-            self._candidate.predict(self._tick * T, dt, acceleration)
+            try:
+                self._candidate.predict(self._tick * T, dt, acceleration)
+                self._candidate.state  # noqa: B018 (computed now, so that it fails here)
+            except (ValueError, np.linalg.LinAlgError):
+                self._candidate = None  # its prediction diverged: no track to re-acquire
         self._tick = k
 
     def _trapezoid(self, u: np.ndarray, start: tuple[np.ndarray, np.ndarray],
@@ -375,7 +379,12 @@ class CameraHoopEstimator:
         """The main filter gated the measurement exposed at t_e [s]: the re-acquisition
         rule (module docstring)."""
         candidate = self._candidate
-        if candidate is not None and candidate.update(t_e, meas.q_c, meas.covariance):
+        try:
+            extends = candidate is not None and candidate.update(t_e, meas.q_c,
+                                                                 meas.covariance)
+        except (ValueError, np.linalg.LinAlgError):
+            extends = False  # the candidate diverged: start a new one on this frame
+        if extends:
             self._candidate_frames += 1
         else:
             self._candidate = candidate = self.filter.restarted(t_e, meas.q_c, meas.covariance)
