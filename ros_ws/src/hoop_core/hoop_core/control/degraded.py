@@ -13,8 +13,9 @@ conditions, are kept: every gain stays positive), returning to 1 linearly over
 either. Measured (docs/vision.md, "Bursts"): softening by 0.5 made the loop worse
 through bursts (larger psi excursions on the same seeds), so the default keeps the
 gains (gain_scale 1) and the reaction is the hold: a degraded estimate that lasts
-more than `hold_after` seconds hands the pole to the safe hold (`hoop_core.control.safe_hold`): the estimate has not
-come back, the loop stops acting on it and says why.
+more than `hold_after` seconds hands the pole to the safe hold
+(`hoop_core.control.safe_hold`): the estimate has not come back, the loop stops acting
+on it and says why.
 
 `DegradedReaction.gains(t, degraded)` is called once per control tick, before the
 controller's step, with the tick's time and the estimate's flag; it returns the gains
