@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoop_core.control.controller import HoopController
+from hoop_core.control.degraded import DegradedReaction
 from hoop_core.control.tick import ControlTick, TickResult
 from hoop_core.estimation.loop_estimators import LoopEstimator, TruthSampleEstimator
 from hoop_core.integrate import COMPLETED, ButcherTableau, Trajectory, integration_method
@@ -73,7 +74,7 @@ class LoopTiming:
 
 
 RECORDED = ("v_p", "u_p", "u_q", "xi", "eta", "hoop_estimate_error", "contact_normal",
-            "contact_friction_ratio")
+            "contact_friction_ratio", "degraded")
 
 
 def _estimate_error(model: HoopPoleModel, result: TickResult, true: StateParts) -> np.ndarray:
@@ -93,6 +94,7 @@ def run_closed_loop(
     record_contact: bool = True,
     estimator: LoopEstimator | None = None,
     hold_after: float = math.inf,
+    reaction: DegradedReaction | None = None,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
     domain or the controller its own. plant: a model (integrated at timing.plant_dt by
@@ -101,7 +103,9 @@ def run_closed_loop(
     (normal force [N], friction ratio) are the model's, from its accelerations, when
     record_contact is set. estimator: the hoop sensors and estimator (default
     TruthSampleEstimator); hold_after [s]: the safe hold begins once the estimate has been
-    stale that long (`ControlTick`; default never)."""
+    stale that long (`ControlTick`; default never); reaction: what the law does with a
+    degraded estimate (`ControlTick`; None: the full gains). `degraded` (the estimate's
+    flag) is recorded per tick."""
     timing = timing or LoopTiming()
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
@@ -116,7 +120,7 @@ def run_closed_loop(
         estimator = TruthSampleEstimator(model, T, timing.ticks_per_frame)
     series = (*RECORDED, *step.diagnostics)
     rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *series)}
-    tick = ControlTick(model, controller, estimator.estimator, T, hold_after)
+    tick = ControlTick(model, controller, estimator.estimator, T, hold_after, reaction)
     reason = COMPLETED
     started = time.perf_counter()
     for k in range(n_ticks + 1):
@@ -138,6 +142,8 @@ def run_closed_loop(
                             ("eta", out.eta),
                             ("hoop_estimate_error", _estimate_error(model, result, true)),
                             ("contact_normal", normal), ("contact_friction_ratio", friction),
+                            ("degraded", result.estimate is not None
+                             and result.estimate.degraded),
                             *step.diagnostics.items()):
             rows[name].append(value)
         if k == n_ticks:

@@ -32,6 +32,7 @@ from hoop_core.control.controller import (
     HoopController,
     paper_gamma_dot_d,
 )
+from hoop_core.control.degraded import DegradedReaction
 from hoop_core.control.pole_lqr import GAIN_SCHEDULES
 from hoop_core.control.zero_dynamics import ZERO_DYNAMICS_VARIANTS
 from hoop_core.estimation.loop_estimators import (
@@ -117,7 +118,19 @@ def build_parser() -> argparse.ArgumentParser:
                         help="camera: exposure to estimate [s]")
     parser.add_argument("--drop-rate", type=float, default=CameraConfig.drop_rate,
                         help="camera: probability of losing a frame")
-    parser.add_argument("--seed", type=int, default=0, help="camera: noise and drop seed")
+    parser.add_argument("--burst-mean", type=float, default=CameraConfig.burst_mean,
+                        help="camera: mean occlusion burst [s] (with --burst-fraction)")
+    parser.add_argument("--burst-fraction", type=float, default=CameraConfig.burst_fraction,
+                        help="camera: fraction of the time occluded by bursts (0: none)")
+    parser.add_argument("--blackout", type=float, nargs=2, default=(0.0, 0.0),
+                        metavar=("START", "DURATION"),
+                        help="camera: a single outage from START [s] for DURATION [s]")
+    parser.add_argument("--no-degraded-reaction", action="store_true",
+                        help="camera: the controller ignores the estimate's degraded flag "
+                             "(default: softened gains while degraded, "
+                             "hoop_core.control.degraded)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="camera: noise, drop and occlusion seed")
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/offline-<date>-<time>)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -175,7 +188,10 @@ def main(argv: list[str] | None = None) -> int:
                             args.plant_method)
         q0, nu0 = initial_state(model, parse_assignments(args.init))
         camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
-                              drop_rate=args.drop_rate)
+                              drop_rate=args.drop_rate, burst_mean=args.burst_mean,
+                              burst_fraction=args.burst_fraction,
+                              blackout_start=args.blackout[0],
+                              blackout_duration=args.blackout[1])
         estimator = make_loop_estimator(args.estimator, model, timing.control_period,
                                         timing.ticks_per_frame, camera, args.seed)
         if not (math.isfinite(args.duration) and args.duration > 0.0):
@@ -198,8 +214,11 @@ def main(argv: list[str] | None = None) -> int:
         elapsed = time.perf_counter() - started
         log(f"  t = {t:6.2f} / {args.duration:.2f} s   real-time factor {t / elapsed:5.1f}")
 
+    reaction = (None if args.no_degraded_reaction or args.estimator != "camera"
+                else DegradedReaction(config.backstepping))
     run = run_closed_loop(plant, controller, q0, nu0, args.duration, timing,
-                          progress=None if args.quiet else progress, estimator=estimator)
+                          progress=None if args.quiet else progress, estimator=estimator,
+                          reaction=reaction)
     wall = float(run.extra["wall_time"])
     summary = summarize(run, params, args.pole_dofs, config.backstepping.gamma_dot_d,
                         config.backstepping.z_od, realtime_factor=run.t[-1] / wall)
@@ -208,6 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     summary["physics"] = args.physics
     summary["estimator"] = args.estimator
     summary["estimation"] = estimation_summary(run)
+    summary["degraded_fraction"] = float(run.extra["degraded"].mean())
     save_timeseries(out / "timeseries.npz", run, args.pole_dofs)
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     (out / "config.json").write_text(json.dumps(
@@ -215,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
          "timing": dataclasses.asdict(timing), "pole_dofs": args.pole_dofs,
          "initial_q": q0.tolist(), "initial_nu": nu0.tolist(), "duration": args.duration,
          "physics": args.physics, "plant": plant_settings, "estimator": args.estimator,
-         "camera": dataclasses.asdict(camera), "seed": args.seed},
+         "camera": dataclasses.asdict(camera), "seed": args.seed,
+         "degraded_reaction": None if reaction is None else dataclasses.asdict(reaction.policy)},
         indent=2) + "\n")
     if not args.no_figures:
         from hoop_core.report.figures import write_figures

@@ -102,13 +102,16 @@ class HoopController:
         self.guard = (None if capture is None or not capture.guard
                       else ContactGuard(model, capture))
 
-    def step(self, t: float, q: np.ndarray, nu: np.ndarray) -> ControlOutput:
-        """The input at time t [s] for the state (q, nu); raises HoopControlDomainError when
-        the backstepping law is undefined, ValueError on bad input."""
+    def step(self, t: float, q: np.ndarray, nu: np.ndarray,
+             gains: BacksteppingGains | None = None) -> ControlOutput:
+        """The input at time t [s] for the state (q, nu); gains: the backstepping gains of
+        this step (None: the config's; `hoop_core.control.degraded` softens them);
+        raises HoopControlDomainError when the backstepping law is undefined, ValueError
+        on bad input."""
         M_h, c_h, T_h, M_p, c_p = self.model.terms(q, nu)
         proj = projector(T_h)
         reduced = reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p)
-        gains = self.config.backstepping
+        gains = gains or self.config.backstepping
         if self.governor is not None:
             gamma_dot_ref, z_ref = self.governor.update(t, nu.item(0), q.item(2))
             gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref,

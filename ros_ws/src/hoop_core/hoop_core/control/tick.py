@@ -30,6 +30,7 @@ import numpy as np
 
 from hoop_core.control.backstepping import HoopControlDomainError
 from hoop_core.control.controller import ControlOutput, HoopController
+from hoop_core.control.degraded import DegradedHold, DegradedReaction
 from hoop_core.control.safe_hold import SafeHold
 from hoop_core.estimation.camera_estimator import HoopEstimate
 from hoop_core.estimation.estimators import HoopEstimator
@@ -70,17 +71,21 @@ class TickResult:
 class ControlTick:
     """The control tick (module docstring) around `controller` and `estimator` on
     `model`; control_period T [s]; hold_after [s]: the longest stale estimate before the
-    safe hold (inf: never)."""
+    safe hold (inf: never); reaction: what the law does with a degraded estimate
+    (`hoop_core.control.degraded`: its gains per tick; a degraded spell that lasts ends
+    the tick with "safe hold: ..."); None: the full gains whatever the estimate."""
 
     def __init__(self, model: HoopPoleModel, controller: HoopController,
                  estimator: HoopEstimator, control_period: float,
-                 hold_after: float = math.inf) -> None:
+                 hold_after: float = math.inf,
+                 reaction: DegradedReaction | None = None) -> None:
         if not (math.isfinite(control_period) and control_period > 0.0):
             raise ValueError(f"control_period must be positive, got {control_period}")
         if not hold_after > 0.0:
             raise ValueError(f"hold_after must be positive, got {hold_after}")
         self.model, self.controller, self.estimator = model, controller, estimator
         self.control_period, self.hold_after = control_period, hold_after
+        self.reaction = reaction
         self.safe_hold: SafeHold | None = None
         self.last_out: ControlOutput | None = None
         self.hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
@@ -132,7 +137,12 @@ class ControlTick:
                                       u=self.safe_hold.u(q_est, nu_est))
         else:
             try:
-                out = self.controller.step(t, q_est, nu_est)
+                gains = (None if self.reaction is None
+                         else self.reaction.gains(t, estimate.degraded))
+                out = self.controller.step(t, q_est, nu_est, gains)
+            except DegradedHold as error:
+                return TickResult(None, estimate, q_est, nu_est,
+                                  f"safe hold: {error} at t = {t:.3f} s")
             except LAW_ERRORS as error:
                 return TickResult(None, estimate, q_est, nu_est, stop_message(error, t))
         self.last_out = out

@@ -11,9 +11,10 @@ random numbers in the same order for the same seed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.stats import chi2
 
 from hoop_core.params import Params
 from hoop_core.vision.camera import (
@@ -23,7 +24,8 @@ from hoop_core.vision.camera import (
     PinholeCamera,
     look_at,
 )
-from hoop_core.vision.pnp import so3_exp, so3_log, solve_pnp
+from hoop_core.vision.occlusion import Occlusion, OcclusionConfig
+from hoop_core.vision.pnp import PnpResult, so3_exp, so3_log, solve_pnp
 
 OK, DROPPED, PNP_FAILED = "ok", "dropped", "pnp_failed"
 # [px]: the smallest pixel sigma of the PnP covariance, so that a noise-free camera still
@@ -37,8 +39,11 @@ class CameraConfig:
     emulator's noise and latency): image width x height [px], horizontal field of view
     hfov [deg], optical centre `position` and the point it looks at `target` (world [m]),
     fiducials on the ring (plus the distinct marker, marker_offset [m] out of the ring
-    plane), pixel_noise [px] (std per axis), drop_rate (probability of losing a frame),
-    latency [s] (exposure to publication)."""
+    plane), pixel_noise [px] (std per axis), drop_rate (probability of losing a frame,
+    independently), latency [s] (exposure to publication); burst losses
+    (`hoop_core.vision.occlusion`): burst_mean [s] and burst_fraction of the
+    Gilbert-Elliott occlusions (0: none), blackout_start [s] and blackout_duration [s] of
+    a single outage (0: none)."""
 
     width: int = 1280
     height: int = 960
@@ -50,6 +55,25 @@ class CameraConfig:
     pixel_noise: float = 0.5
     drop_rate: float = 0.0
     latency: float = 0.01
+    burst_mean: float = 0.25
+    burst_fraction: float = 0.0
+    blackout_start: float = 0.0
+    blackout_duration: float = 0.0
+
+    def occlusion(self) -> OcclusionConfig:
+        """The burst losses; ValueError on impossible settings."""
+        return OcclusionConfig(self.burst_mean, self.burst_fraction, self.blackout_start,
+                               self.blackout_duration)
+
+    def sensor(self, params: Params, seed: int) -> CameraPoseSensor:
+        """The sensor of this camera seeded by `seed`: the frames draw from
+        default_rng(seed) (as before the burst losses existed), the occlusions from a
+        child stream of the same seed (`numpy.random.SeedSequence.spawn`), so that
+        turning them on leaves every frame's pixel noise and drop draw as it was."""
+        sequence = np.random.SeedSequence(seed)
+        return CameraPoseSensor(self.emulator(params), np.random.default_rng(sequence),
+                                Occlusion(self.occlusion(),
+                                          np.random.default_rng(sequence.spawn(1)[0])))
 
     def emulator(self, params: Params) -> HoopCameraEmulator:
         """The camera emulator; ValueError on an impossible configuration."""
@@ -85,6 +109,16 @@ class PoseFrame:
         return self.status == OK
 
 
+# The reprojection's sum of squares over sigma^2 is chi-square with 2 n - 6 degrees of
+# freedom at the right pose; a pose beyond this tail probability is a wrong minimum.
+FIT_TAIL = 1e-6
+
+
+def _fits(pose: PnpResult, n: int, sigma: float) -> bool:
+    """The PnP pose of n fiducials explains their pixels within the noise sigma [px]."""
+    return pose.success and n * pose.rms_px**2 / sigma**2 <= chi2.isf(FIT_TAIL, 2 * n - 6)
+
+
 def predicted_pose(poses: list[tuple[float, np.ndarray, np.ndarray]], t: float
                    ) -> tuple[np.ndarray, np.ndarray] | None:
     """The PnP warm start at exposure t [s] from the last successful poses (t_i, R_wh,
@@ -108,13 +142,19 @@ class CameraPoseSensor:
     """The emulator (camera, fiducials, pole occlusion, pixel noise, drops) and PnP with
     the pixel noise (at least MIN_PIXEL_SIGMA) as its sigma, warm-started from the pose
     the last two successful frames predict (`predicted_pose`; from the homography after
-    a failure or at the first frame). Counters: frames, dropped, pnp_failures."""
+    a failure or at the first frame); occlusion: the burst losses (None: none), whose
+    frames are lost too (DROPPED, message "occluded"). A warm-started PnP whose
+    reprojection error does not fit the pixel noise (`_fits`) is solved again from the
+    homography, and fails if that does not fit either. Counters: frames, dropped (the
+    occluded ones included), occluded, pnp_failures, restarts (from the homography)."""
 
-    def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator) -> None:
+    def __init__(self, emulator: HoopCameraEmulator, rng: np.random.Generator,
+                 occlusion: Occlusion | None = None) -> None:
         self.emulator = emulator
         self.rng = rng
+        self.occlusion = occlusion
         self._poses: list[tuple[float, np.ndarray, np.ndarray]] = []  # the last two OK
-        self.frames = self.dropped = self.pnp_failures = 0
+        self.frames = self.dropped = self.occluded = self.pnp_failures = self.restarts = 0
 
     def frame(self, R_wh: np.ndarray, o_h: np.ndarray, R_wp: np.ndarray, o_p: np.ndarray,
               t_exposure: float) -> PoseFrame:
@@ -122,14 +162,28 @@ class CameraPoseSensor:
         (R_wp, o_p) (world, [m])."""
         self.frames += 1
         emulator = self.emulator
+        # The emulator draws its numbers whether or not the frame is occluded.
         observation = emulator.observe(R_wh, o_h, R_wp, o_p, self.rng, t_exposure=t_exposure)
+        if self.occlusion is not None and self.occlusion.occluded(t_exposure):
+            self.dropped += 1
+            self.occluded += 1
+            return PoseFrame(DROPPED, t_exposure, message="occluded")
         if observation is None:
             self.dropped += 1
             return PoseFrame(DROPPED, t_exposure, message="frame dropped")
-        pose = solve_pnp(observation.pixels, observation.ids, emulator.camera, emulator.layout,
-                         predicted_pose(self._poses, t_exposure),
-                         max(emulator.pixel_noise, MIN_PIXEL_SIGMA))
+        sigma = max(emulator.pixel_noise, MIN_PIXEL_SIGMA)
+        args = (observation.pixels, observation.ids, emulator.camera, emulator.layout)
+        start = predicted_pose(self._poses, t_exposure)
+        pose = solve_pnp(*args, start, sigma)
         visible = len(observation.ids)
+        if start is not None and not _fits(pose, visible, sigma):
+            # A warm start far from the pose (after lost frames the last pose is old) can
+            # end in a wrong local minimum: start again from the homography.
+            self.restarts += 1
+            pose = solve_pnp(*args, None, sigma)
+            if pose.success and not _fits(pose, visible, sigma):
+                pose = replace(pose, success=False, message=(
+                    f"reprojection error {pose.rms_px:.3g} px RMS is not the pixel noise's"))
         if not pose.success:
             self.pnp_failures += 1
             self._poses = []
