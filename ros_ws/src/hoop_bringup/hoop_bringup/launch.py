@@ -288,6 +288,9 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
         params[VISION]["seed"] = args.seed
     if args.estimator is not None:
         params[CONTROL]["estimator"] = args.estimator
+    if sim.get("mode") == "realtime":  # no collection pause inside a real-time tick
+        for node in (SIM, CONTROL, VISION):
+            params[node]["idle_gc"] = True
     params[RECORDER]["output"] = str(bag_dir)
     if FOXGLOVE.name in params:
         params[FOXGLOVE.name]["port"] = args.foxglove

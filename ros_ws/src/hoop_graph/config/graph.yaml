@@ -14,7 +14,7 @@
     diagnostics_period: 1.0     # s (wall) between /diagnostics messages
     startup_timeout: 60.0       # s (wall) to wait for the expected subscribers
     executor: events            # rclpy executor: events (EventsExecutor) | single
-    idle_gc: true               # garbage collection between callbacks only (hoop_graph.idle_gc)
+    idle_gc: false              # true: garbage collection between callbacks only (hoop_graph.idle_gc); halves the lockstep rate
     allowed_publishers: ""      # node names allowed to publish our inputs from outside the graph
     # The plant (SPEC sections 5-6); its arm parameters apply with plant: talos_arm, whose
     # scenario also fixes control_period (hoop-launch --plant talos_arm sets it).
