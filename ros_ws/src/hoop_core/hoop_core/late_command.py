@@ -11,7 +11,8 @@ still recorded: it is the freshest knowledge of the controller's trajectory):
 - `extrapolate` (default): the line through the two newest commands (u_a of tick k_a,
   u_b of tick k_b < k_a) continued to tick k,
   u = u_a + (k - k_a) / (k_a - k_b) (u_a - u_b):
-  a first-order hold of the command sequence. Along the orbit the command is a smooth
+  a first-order hold of the command sequence, continued MAX_EXTRAPOLATION_TICKS ticks
+  at most and held from there. Along the orbit the command is a smooth
   function of time (the law of a smooth state), so its error is O((k - k_a)^2 T^2 u'')
   where the hold's is O((k - k_a) T u'): one order of the period better, with no extra
   topic and no work in the controller. With one command only it holds it.
@@ -32,6 +33,10 @@ from hoop_core.model import check_vector
 
 LATE_POLICIES = ("hold", "extrapolate")
 DEFAULT_LATE_POLICY = "extrapolate"
+# The line is continued this many ticks past the newest command at most, then held: a
+# controller silent for longer (a start-up, a stall) would otherwise drive the plant with
+# an unbounded ramp (seen: the hoop off the pole at 0.92 s of a real-time run).
+MAX_EXTRAPOLATION_TICKS = 5
 
 
 def check_policy(policy: str) -> str:
@@ -68,7 +73,8 @@ def late_command(policy: str, history: CommandHistory, k: int) -> np.ndarray:
     if policy == "hold" or history.before is None:
         return u_a.copy()
     k_b, u_b = history.before
-    return u_a + (k - k_a) / (k_a - k_b) * (u_a - u_b)
+    ahead = min(k - k_a, MAX_EXTRAPOLATION_TICKS)  # then held: a stall never runs away
+    return u_a + ahead / (k_a - k_b) * (u_a - u_b)
 
 
 class LateCommandPlant:

@@ -12,6 +12,7 @@ from hoop_core.control.controller import ControllerConfig, HoopController, paper
 from hoop_core.integrate import COMPLETED
 from hoop_core.late_command import (
     LATE_POLICIES,
+    MAX_EXTRAPOLATION_TICKS,
     CommandHistory,
     LateCommandPlant,
     check_policy,
@@ -42,6 +43,9 @@ def test_extrapolate_is_exact_on_a_line() -> None:
     history.add(2, line(2))  # tick 1's never came
     for k in (3, 4, 7):
         np.testing.assert_allclose(late_command("extrapolate", history, k), line(k))
+    # past MAX_EXTRAPOLATION_TICKS the value of the last extrapolated tick is held
+    np.testing.assert_allclose(late_command("extrapolate", history, 30),
+                               line(2 + MAX_EXTRAPOLATION_TICKS))
 
 
 def test_extrapolation_error_is_second_order() -> None:
