@@ -16,6 +16,8 @@ from hoop_core.control.backstepping import backstepping_law
 from hoop_core.control.capture import CaptureConfig, ContactGuard, ReferenceGovernor
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.control.npfl import npfl_u_p, pole_input, projector, reduce_hoop_dynamics
+from hoop_core.control.tick import ControlTick
+from hoop_core.estimation.camera_estimator import HoopEstimate
 from hoop_core.launch_set import LaunchSet, launch_draw
 from hoop_core.model import HoopPoleModel
 from hoop_core.offline import main
@@ -91,6 +93,50 @@ def test_governor_without_z_rate_targets_z_od_at_once() -> None:
     governor = ReferenceGovernor(1.0, 0.3, CaptureConfig(z_rate=None))
     assert governor.update(0.0, 0.8, 0.22) == (0.8, 0.3)
     assert governor.delta is None  # the law as printed stays unsaturated
+
+
+def test_governor_holds_its_references_over_a_limited_period() -> None:
+    governor = ReferenceGovernor(1.0, 0.3, CaptureConfig(), xi1_saturation=0.02)
+    governor.update(0.0, 0.8, 0.25)
+    moved = governor.update(0.005, 0.0, 0.0), governor.delta
+    governor.hold()  # the actuators limited the last input: the next period waits
+    assert (governor.update(0.010, 0.0, 0.0), governor.delta) == moved
+    assert governor.held_updates == 1
+    after = governor.update(0.015, 0.0, 0.0)  # one period's hold only, then it moves on
+    assert after[0] == pytest.approx(moved[0][0] + 0.5 * 0.005) and governor.delta > moved[1]
+    free = ReferenceGovernor(1.0, 0.3, CaptureConfig(hold_on_limit=False), xi1_saturation=0.02)
+    free.update(0.0, 0.8, 0.25)
+    free.hold()
+    assert free.update(0.005, 0.0, 0.0)[0] > 0.8 and free.held_updates == 0
+
+
+class _FixedEstimate:
+    """An estimator that always gives the same fresh estimate (the tick's interface)."""
+
+    def __init__(self, q: np.ndarray, nu: np.ndarray) -> None:
+        self.estimate = HoopEstimate(q[:5].copy(), nu[:2].copy(), None, False, 0.0)
+
+    def step(self, k: int, v_p: np.ndarray, command: object) -> HoopEstimate:
+        return self.estimate
+
+
+def test_the_tick_holds_the_governor_when_the_actuators_limit(model: HoopPoleModel) -> None:
+    """ControlTick.applied with an input other than the command (the arm's QP at a limit):
+    the next tick's references stay where they were; an applied command moves them."""
+    q0, nu0 = launch_draw(model, GAMMA_DOT_D, 0, 1)
+    controller = HoopController(model, _config())
+    tick = ControlTick(model, controller, _FixedEstimate(q0, nu0), 0.005)
+    governor = controller.governor
+    out = tick.step(0, q0[5:], nu0[2:]).out
+    tick.step(1, q0[5:], nu0[2:])
+    refs = (governor.gamma_dot_ref, governor.delta)
+    tick.applied(0.5 * tick.last_out.u)  # limited
+    tick.step(2, q0[5:], nu0[2:])
+    assert (governor.gamma_dot_ref, governor.delta) == refs and tick.limited_ticks == 1
+    tick.applied(tick.last_out.u)  # applied as commanded: no hold
+    tick.step(3, q0[5:], nu0[2:])
+    assert governor.gamma_dot_ref != refs[0] and governor.delta > refs[1]
+    assert out is not None
 
 
 def test_capture_config_rejects_bad_values() -> None:

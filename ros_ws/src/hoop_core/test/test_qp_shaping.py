@@ -139,6 +139,53 @@ def test_qp_respects_every_bound_it_is_given(arm: TalosArm, q_frac: np.ndarray,
     np.testing.assert_array_less(down * down, 2.0 * D * (q1 - controller.lower_bound) + 1e-7)
 
 
+def test_box_is_shifted_by_the_measured_disturbance(arm: TalosArm) -> None:
+    controller = qp_controller(arm)
+    q, v = arm.q_nominal, 0.5 * arm.velocity_limit
+    d = np.linspace(-20.0, 20.0, 7)  # [rad/s^2]
+    plain, shifted = controller.box(q, v), controller.box(q, v, d)
+    np.testing.assert_allclose(shifted.upper, plain.upper - d)
+    np.testing.assert_allclose(shifted.lower, plain.lower - d)
+    # the step measures it: the velocity reached minus the one the last qdd predicts
+    controller.step(q, v, np.zeros(4), np.zeros(6))
+    qdd = controller.shaping.qdd_applied.copy()
+    v_next = v + T * qdd + T * d
+    controller.step(q + T * v, v_next, np.zeros(4), np.zeros(6))
+    np.testing.assert_allclose(controller.disturbance, d, atol=1e-9)
+    controller.reset()
+    assert not controller.disturbance.any()
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(arrays(float, 7, elements=unit), arrays(float, 7, elements=signed),
+       arrays(float, 7, elements=signed), arrays(float, 4, elements=signed),
+       arrays(float, 6, elements=signed))
+def test_qp_bounds_the_realized_velocity_under_a_measured_disturbance(
+        arm: TalosArm, q_frac: np.ndarray, v_frac: np.ndarray, d_frac: np.ndarray,
+        u_frac: np.ndarray, w_frac: np.ndarray) -> None:
+    """A plant that adds the same acceleration error d (up to 30 rad/s^2, the velocity kept
+    within 0.95 of its bound) in two successive periods: on the second, the QP's qdd plus d
+    keeps the velocity inside its bound at the period's end (the box on the realized
+    acceleration), and the torques inside theirs."""
+    controller = qp_controller(arm)
+    q, v = random_state(arm, q_frac, v_frac)
+    assume(viable(controller, q, v))
+    u, wrench = random_demand(u_frac, w_frac)
+    controller.step(q, v, np.zeros(4), wrench)
+    qdd0 = controller.shaping.qdd_applied
+    bound = 0.95 * controller.velocity_bound
+    v1 = np.clip(v + T * (qdd0 + 30.0 * d_frac), -bound, bound)
+    d = (v1 - v) / T - qdd0
+    q1 = q + T * v + 0.5 * T * T * (qdd0 + d)
+    assume(viable(controller, q1, v1))
+    out = controller.step(q1, v1, u, wrench)
+    np.testing.assert_allclose(controller.disturbance, d, atol=1e-6)
+    assume(not controller.bound_step_counts["infeasible"])  # feasible ticks (as above)
+    qdd = controller.shaping.qdd_applied
+    np.testing.assert_array_less(np.abs(v1 + T * (qdd + d)), controller.velocity_bound + 1e-7)
+    np.testing.assert_array_less(np.abs(out.tau), arm.effort_limit * (1.0 + 1e-7) + 1e-9)
+
+
 def test_crossed_bounds_are_resolved_for_the_position_and_counted(arm: TalosArm) -> None:
     controller = qp_controller(arm)
     q, v = arm.q_nominal.copy(), np.zeros(7)

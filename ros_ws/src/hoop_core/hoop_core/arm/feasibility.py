@@ -18,6 +18,7 @@ position limits, and the manipulability along the run. Collisions are not checke
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -32,6 +33,7 @@ from hoop_core.arm.talos import (
     rates_to_twist,
 )
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
+from hoop_core.control.capture import CaptureConfig
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.integrate import COMPLETED, Trajectory
 from hoop_core.model import HoopPoleModel
@@ -81,9 +83,13 @@ class ArmScenario:
         return LoopTiming(self.control_period, self.vision_period,
                           min(self.plant_dt, self.control_period), self.plant_method)
 
-    def controller_config(self) -> ControllerConfig:
-        """The working (`default`) controller for this scenario's targets."""
-        return ControllerConfig.preset("default", self.gamma_dot_d, self.z_od)
+    def controller_config(self, capture: bool = True) -> ControllerConfig:
+        """The working (`default`) controller for this scenario's targets; with `capture`
+        the arm's capture strategy on it (`with_arm_capture`, docs/capture.md: what the
+        arm loops use by default), without it the working law as on the ideal pole (the
+        ideal plant's runs of the scenario, `run_scenario`, `steady_orbit_state`)."""
+        config = ControllerConfig.preset("default", self.gamma_dot_d, self.z_od)
+        return with_arm_capture(config) if capture else config
 
     def initial_state(self, model: HoopPoleModel, overrides: Mapping[str, float] | None = None
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -92,6 +98,22 @@ class ArmScenario:
         paper = paper_gamma_dot_d(Params.paper().r_p, Params.paper().l_h)
         gamma_dot = PAPER_INITIAL["gamma_dot"] * self.gamma_dot_d / paper
         return initial_state(model, {"gamma_dot": gamma_dot, **(overrides or {})})
+
+
+# The arm's capture strategy (docs/capture.md): the pole LQR's Gamma of (45) 10 times the
+# working law's (gamma_scale 0.1 against SPEC §7.2's 0.01), with the capture governor and
+# guard. Measured on SPEC §8's launch set: the stiffer pole LQR keeps asking the arm's
+# wrists for more than they can do (the torque QP saturated in most ticks for 10 s and the
+# hoop sinking), the softer one lets the pole's zero dynamics lag while the hoop is caught.
+ARM_LQR_GAMMA_SCALE = 0.1
+
+
+def with_arm_capture(config: ControllerConfig, capture: CaptureConfig | None = None
+                     ) -> ControllerConfig:
+    """`config` with the arm's capture strategy: `capture` (default `CaptureConfig()`) and
+    the pole LQR's gamma_scale ARM_LQR_GAMMA_SCALE."""
+    return dataclasses.replace(config.with_lqr(gamma_scale=ARM_LQR_GAMMA_SCALE),
+                               capture=capture or CaptureConfig())
 
 
 ARM_SCENARIOS: dict[str, ArmScenario] = {
@@ -117,7 +139,7 @@ def run_scenario(scenario: ArmScenario, duration: float = 20.0,
     """The offline closed loop (ideal plant) of a scenario for `duration` [s], from
     `start` = (q0, nu0) or the scenario's initial state."""
     model = HoopPoleModel(scenario.params, "xy_rxry")
-    controller = HoopController(model, scenario.controller_config())
+    controller = HoopController(model, scenario.controller_config(capture=False))
     q0, nu0 = start or scenario.initial_state(model)
     run = run_closed_loop(model, controller, q0, nu0, duration, scenario.timing,
                           record_contact=False)

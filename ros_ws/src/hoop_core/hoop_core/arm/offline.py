@@ -7,7 +7,10 @@ and the rates. Without `--init` the run starts on the scenario's steady orbit (a
 graph does); with `--init` from the scenario's initial state (the paper's start, its
 gamma_dot scaled by the scenario's spin) with the overrides, the pole at rest in its
 nominal pose unless the overrides move it: a launch state (SPEC §8). summary.json adds the
-capture verdict of SPEC §8 (`capture`).
+capture verdict of SPEC §8 (`capture`). The working law (`--controller default`) runs with
+the arm's capture strategy (`feasibility.with_arm_capture`, docs/capture.md) unless
+`--capture off`; `--controller paper` is the law as printed (`--capture on` adds the
+governor and guard to it).
 """
 
 from __future__ import annotations
@@ -24,7 +27,12 @@ import numpy as np
 
 from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.closed_loop import run_arm_closed_loop
-from hoop_core.arm.feasibility import DEFAULT_ARM_SCENARIO, DEFAULT_GRASP, steady_orbit_state
+from hoop_core.arm.feasibility import (
+    DEFAULT_ARM_SCENARIO,
+    DEFAULT_GRASP,
+    steady_orbit_state,
+    with_arm_capture,
+)
 from hoop_core.estimation.loop_estimators import estimation_summary
 from hoop_core.model import HoopPoleModel
 from hoop_core.offline import build_parser, config_from_args
@@ -73,6 +81,12 @@ def main_arm(args: argparse.Namespace) -> int:
         _check_args(args, setup)
         scenario = setup.scenario
         config = config_from_args(args, scenario.params, scenario.gamma_dot_d)
+        if args.controller == "default" and args.capture is None:
+            # the arm's working law carries its capture strategy (`with_arm_capture`)
+            # unless --capture off; a --gamma-scale given stays as given
+            arm = with_arm_capture(config)
+            config = arm if args.gamma_scale is None else dataclasses.replace(
+                arm, lqr=config.lqr)
         q0, nu0 = arm_start(setup, parse_assignments(args.init))
         camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
                               drop_rate=args.drop_rate)

@@ -27,7 +27,11 @@ accelerations, the dynamics eliminating the torques, bounds as linear constraint
   the position limits as viability bounds (Del Prete, "Joint position and velocity bounds
   in discrete-time acceleration/torque control of robot manipulators", IEEE RA-L 3(1),
   2018): the acceleration held over T must leave a state from which the joint can still
-  stop before its limit decelerating at D, `viability_upper`.
+  stop before its limit decelerating at D, `viability_upper`. Both are on the realized
+  acceleration qdd + d, where d is the last period's measured acceleration error (the
+  velocity the plant reached minus v + T qdd_applied, over T: the hoop's wrench moving
+  within the period, the torques held; `velocity_feedforward` times it), so the box on qdd
+  is shifted by -d (docs/arm.md §8: it halves the margin the error uses up).
 
 When qdd* satisfies every bound it is the QP's unique minimizer (zero cost, H positive
 definite) and no QP is solved; otherwise proxsuite's dense ProxQP (one object reused
@@ -87,6 +91,8 @@ class QPSettings:
     the viability deceleration D_i = fraction * tau_max_i / M_ii(q_nominal);
     eps_abs: ProxQP's absolute accuracy; max_iter: its iteration cap; active_tolerance:
     a bound counts as active if its dual is above this (ProxQP's scaled units);
+    velocity_feedforward [-]: the fraction of the last period's measured acceleration
+    error added to the box's prediction of the period's end (0: the model's qdd alone);
     task_tolerance [-]: a tick counts as `task` (not met) if the task error, relative to
     the demand in the W metric, exceeds it; box_penalty [-]: when no motion meets every
     bound, the weight (times M) of the pull into the box (the effort limits stay hard).
@@ -102,6 +108,7 @@ class QPSettings:
     active_tolerance: float = 1e-9
     task_tolerance: float = 1e-6
     box_penalty: float = 1e3
+    velocity_feedforward: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -183,7 +190,9 @@ class QPShapingController:
     (BOUND_KINDS), `bound_joint_steps[kind]` (7) per joint; `qp_solves`, `qp_iterations`,
     `qp_cold_starts` (the first solve, and a failed warm start solved again from cold);
     `peak_task_error` (relative); `last_solve_time` [s] (of ProxQP's solve, 0 when the
-    demand was feasible and no QP was solved). The first tick of each kind logs a warning.
+    demand was feasible and no QP was solved); `disturbance` (7) [rad/s^2]: the last
+    period's measured acceleration error the box accounts for (zeros after a reset).
+    The first tick of each kind logs a warning.
     """
 
     def __init__(self, arm: TalosArm, body: ApparentBody, gains: ShapingGains | None = None,
@@ -249,6 +258,8 @@ class QPShapingController:
         self.qp_cold_starts = 0
         self.peak_task_error = 0.0
         self.last_solve_time = 0.0
+        self.disturbance = np.zeros(n)
+        self._last_motion: tuple[np.ndarray, np.ndarray] | None = None
         self._initialized = False
         self._qp = self._new_qp()
 
@@ -269,16 +280,21 @@ class QPShapingController:
                 f"{self.qp_solves} QP solves; peak |tau demand|/limit "
                 f"{self.peak_effort_ratio:.3f}; peak task error {self.peak_task_error:.2e}")
 
-    def box(self, q: np.ndarray, v: np.ndarray) -> JointBox:
+    def box(self, q: np.ndarray, v: np.ndarray, disturbance: np.ndarray | None = None
+            ) -> JointBox:
         """The box on qdd at the measured state (q [rad], v [rad/s]): velocity limits over
-        the control period and viability bounds of the position limits (module
-        docstring); where they cross, the position bound wins."""
+        the control period and viability bounds of the position limits on the realized
+        acceleration qdd + disturbance (7) [rad/s^2] (module docstring; None: zero);
+        where they cross, the position bound wins."""
         # Both sides at once: the lower side is the upper one of the mirrored joint.
         n = self.arm.nq
         rates = np.concatenate([v, -v])
         velocity = (self._velocity_bounds - rates) / self.control_period
         position = viability_upper(np.concatenate([q, -q]), rates, self._position_bounds,
                                    self._decelerations, self.control_period)
+        if disturbance is not None:
+            shift = np.concatenate([disturbance, -disturbance])
+            velocity, position = velocity - shift, position - shift
         is_position = position < velocity
         side = np.where(is_position, position, velocity)
         upper, lower = side[:n], -side[n:]
@@ -296,7 +312,12 @@ class QPShapingController:
         every bound (module docstring). ValueError on bad input, LinAlgError at a
         singular task Jacobian, RuntimeError if ProxQP fails (named with its status)."""
         terms = self.shaping.terms(q, v, u, hoop_wrench)  # validates the input
-        box = self.box(np.asarray(q, dtype=float), np.asarray(v, dtype=float))
+        v = np.asarray(v, dtype=float)
+        if self._last_motion is not None:  # the last period's acceleration error
+            v_last, qdd_last = self._last_motion
+            self.disturbance = self.settings.velocity_feedforward * (
+                (v - v_last) / self.control_period - qdd_last)
+        box = self.box(np.asarray(q, dtype=float), v, self.disturbance)
         qdd_star = terms.qdd
         self.last_solve_time = 0.0
         peak = float((np.abs(terms.tau) * self._inverse_limit).max())
@@ -305,6 +326,7 @@ class QPShapingController:
             self.steps += 1
             self.peak_effort_ratio = max(self.peak_effort_ratio, peak)
             self.shaping.qdd_applied = qdd_star
+            self._last_motion = (v.copy(), qdd_star)
             return ShapingOutput(tau=terms.tau, tau_command=terms.tau,
                                  saturated=self._no_joint, qp_dd_des=terms.qp_dd,
                                  s_dd_des=terms.s_dd, pole=terms.pole,
@@ -315,6 +337,7 @@ class QPShapingController:
         tau = np.minimum(np.maximum(terms.M @ solution.qdd + offset, -limit), limit)
         qp_dd_applied, u_applied = self.shaping.applied(terms, solution.qdd)
         self.shaping.qdd_applied = solution.qdd
+        self._last_motion = (v.copy(), solution.qdd)
         self._count(box, solution, peak)
         return ShapingOutput(tau=tau, tau_command=terms.tau, saturated=solution.effort,
                              qp_dd_des=terms.qp_dd, s_dd_des=terms.s_dd, pole=terms.pole,

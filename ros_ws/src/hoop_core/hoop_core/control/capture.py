@@ -8,7 +8,10 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   saturation delta of xi_1 in f_psi (SPEC §7.1) grows from a small start to the law's, so
   that the law's error terms, and with them the accelerations it asks, stay small while
   the launch transient settles. Each reference moves monotonically and never passes its
-  target.
+  target. While the actuators cannot apply the law's input (TALOS's arm at a joint limit,
+  the torque QP's nearest feasible motion: `ControlTick.applied`), `hold` keeps the
+  references where they are over the next period (anti-wind-up: the law is static, only
+  the references move, and they wait for the arm to catch up).
 - `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
   is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
   u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
@@ -44,7 +47,9 @@ class CaptureConfig:
     xi1_saturation_start [m]: the law's delta of delta tanh(xi_1 / delta) in f_psi at the
     start (None: the law's own from the start), moved to the law's own at
     xi1_saturation_rate [m/s] (a gentle climb while the launch transient settles);
-    guard: apply the contact guard; normal_min [N]: the least normal force it keeps;
+    hold_on_limit: the governor holds its references over each period whose input the
+    actuators limited (`ReferenceGovernor.hold`); guard: apply the contact guard;
+    normal_min [N]: the least normal force it keeps;
     friction_max: the largest friction ratio |F_t| / F_n it allows; facets: sides of the
     polygon inscribed in the friction cone; hoop_weight: weight of the hoop's
     accelerations against the pole's in the guard's distance; slack_weight [1/N^2]: the
@@ -57,6 +62,7 @@ class CaptureConfig:
     z_rate: float | None = None
     xi1_saturation_start: float | None = 0.005
     xi1_saturation_rate: float = 0.01
+    hold_on_limit: bool = True
     guard: bool = True
     normal_min: float = 0.7
     friction_max: float = 0.42
@@ -104,10 +110,19 @@ class ReferenceGovernor:
         self.z_ref = math.nan
         self.delta: float | None = math.nan
         self._t = math.nan
+        self._hold = False
+        self.held_updates = 0  # updates whose references were held (`hold`)
 
     def reset(self) -> None:
         """Forget the references: the next update starts them afresh."""
         self.gamma_dot_ref = self.z_ref = self.delta = self._t = math.nan
+        self._hold = False
+
+    def hold(self) -> None:
+        """The actuators could not apply the last input: the next update keeps the
+        references where they are (if the config's `hold_on_limit`; the time since the last
+        update is not counted towards the ramps)."""
+        self._hold = self.config.hold_on_limit
 
     @property
     def settled(self) -> bool:
@@ -130,6 +145,9 @@ class ReferenceGovernor:
             dt = t - self._t
             if not dt >= 0.0:
                 raise ValueError(f"governor time went back: {t} after {self._t}")
+            if self._hold:
+                self.held_updates += 1
+                dt = 0.0
             self.gamma_dot_ref = _towards(self.gamma_dot_ref, self.gamma_dot_d,
                                           self.config.gamma_dot_rate * dt)
             if config.z_rate is not None:
@@ -138,6 +156,7 @@ class ReferenceGovernor:
                 self.delta = _towards(self.delta, self.xi1_saturation,
                                       config.xi1_saturation_rate * dt)
         self._t = t
+        self._hold = False
         return self.gamma_dot_ref, self.z_ref
 
 

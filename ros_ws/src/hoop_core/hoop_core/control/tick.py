@@ -103,11 +103,14 @@ class ControlTick:
         """The actuators applied u_applied [N, N m] for the last tick's command (TALOS's
         arm under its limits: the nearest feasible input): the next tick's estimate is
         predicted under it, and under the model's hoop acceleration for it, not under
-        the command (no wind-up). Nothing changes when it is the command."""
+        the command, and the capture governor holds its references over the next period
+        (no wind-up). Nothing changes when it is the command."""
         last = self.last_out
         if last is None or np.array_equal(u_applied, last.u):
             return
         self.limited_ticks += 1
+        if self.controller.governor is not None:
+            self.controller.governor.hold()
         u_applied = np.array(u_applied, dtype=float)
         v_p = (np.zeros(2) if self._state_est is None
                else self.model.forward_dynamics(*self._state_est, u_applied)[:2])
