@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -30,25 +29,11 @@ from hoop_core.integrate import Trajectory
 from hoop_core.launch_set import launch_draw
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
-from hoop_core.report.capture import CaptureCriteria, capture_verdict, wilson_interval
+from hoop_core.report.capture import capture_verdict, time_to_capture, wilson_interval
 from hoop_core.report.metrics import jsonable
 from hoop_core.scenario import initial_state
 
 LAWS = ("default", "capture", "paper")
-
-
-def time_to_capture(run: Trajectory, z_od: float, gamma_dot_d: float,
-                    criteria: CaptureCriteria | None = None) -> float:
-    """The first instant [s] from which the run stays inside the verdict's tail bounds
-    (z_o, gamma_dot, psi, phi) to its end; NaN if it never does."""
-    c = criteria or CaptureCriteria()
-    inside = ((np.abs(run.q[:, 2] - z_od) <= c.z_o_err)
-              & (np.abs(run.nu[:, 0] - gamma_dot_d) <= c.gamma_dot_err)
-              & (np.abs(run.q[:, 1]) <= c.psi) & (np.abs(run.q[:, 4]) <= c.phi))
-    if not inside[-1]:
-        return math.nan
-    outside = np.flatnonzero(~inside)
-    return float(run.t[0] if outside.size == 0 else run.t[outside[-1] + 1])
 
 
 def controller_config(law: str, gamma_dot_d: float, z_od: float,

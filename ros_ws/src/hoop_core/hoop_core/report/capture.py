@@ -97,6 +97,20 @@ def capture_verdict(run: Trajectory, duration: float, z_od: float, gamma_dot_d: 
     return {"captured": not failures, "capture_failures": failures, **figures}
 
 
+def time_to_capture(run: Trajectory, z_od: float, gamma_dot_d: float,
+                    criteria: CaptureCriteria | None = None) -> float:
+    """The first instant [s] from which the run stays inside the verdict's tail bounds
+    (z_o, gamma_dot, psi, phi) to its end; NaN if it never does."""
+    c = criteria or CaptureCriteria()
+    inside = ((np.abs(run.q[:, 2] - z_od) <= c.z_o_err)
+              & (np.abs(run.nu[:, 0] - gamma_dot_d) <= c.gamma_dot_err)
+              & (np.abs(run.q[:, 1]) <= c.psi) & (np.abs(run.q[:, 4]) <= c.phi))
+    if not inside[-1]:
+        return math.nan
+    outside = np.flatnonzero(~inside)
+    return float(run.t[0] if outside.size == 0 else run.t[outside[-1] + 1])
+
+
 def wilson_interval(successes: int, trials: int, z: float = 1.959963984540054
                     ) -> tuple[float, float]:
     """Wilson score interval (default 95 %) of a binomial rate successes / trials;

@@ -54,7 +54,7 @@ from hoop_core.late_command import LateCommandPlant
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
 from hoop_core.plant import Plant
-from hoop_core.report.capture import CaptureCriteria, capture_verdict
+from hoop_core.report.capture import CaptureCriteria, capture_verdict, time_to_capture
 from hoop_core.report.metrics import summarize
 from hoop_core.scenario import initial_state
 from hoop_core.sweep.criteria import failures
@@ -182,6 +182,16 @@ def _arm(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     summary = arm_run.summary(realtime_factor=math.nan)
     summary["late_commands"] = arm_run.late_ticks
     summary["saturated_periods"] = arm_run.saturated_steps
+    summary["time_to_capture"] = time_to_capture(arm_run.run, scenario.z_od,
+                                                 scenario.gamma_dot_d)
+    summary["bound_periods"] = dict(arm_run.bound_steps)
+    try:  # the peak limit ratios (a run stopped within two periods has none)
+        usage = arm_run.usage()
+        summary.update(peak_effort_ratio=usage.peak_effort_ratio,
+                       peak_velocity_ratio=usage.peak_velocity_ratio,
+                       least_limit_margin=float(usage.limit_margin.min()))
+    except ValueError:
+        pass
     if spec.estimator == "camera":
         summary["est"] = estimation_summary(arm_run.run)
     return arm_run.run, summary, {"z_od": scenario.z_od, "gamma_dot_d": scenario.gamma_dot_d,
