@@ -1,9 +1,12 @@
 """Basin pictures of the capture study (docs/capture.md): for each JSON-lines file of
-bench/capture_study.py, the draws of L captured or not over z_o x gamma_dot and
-psi x theta, and the time to capture.
+bench/capture_study.py, or a hoop-sweep's trials.parquet of SPEC §8's launch set (the
+row's drawn values: z_o psi theta phi gamma_dot psi_dot), the draws of L captured or not
+over z_o x gamma_dot and psi x theta, and the time to capture.
 
     .venv/bin/python bench/capture_figures.py bench/results/capture_ideal.jsonl \
         bench/results/default_ideal.jsonl --out docs/figures/capture --transient 2
+    .venv/bin/python bench/capture_figures.py runs/arm_capture_500/trials.parquet \
+        --name capture_arm_sweep --gamma-dot-d 1.0471975511965976
 """
 
 from __future__ import annotations
@@ -30,6 +33,23 @@ def load(path: Path) -> list[dict]:
             record = json.loads(line)
             trials[record["index"]] = record
     return [trials[i] for i in sorted(trials)]
+
+
+def load_sweep(path: Path) -> list[dict]:
+    """The trials of a hoop-sweep's trials.parquet in `load`'s form (the state at launch
+    from the drawn values, gamma = 0 unless drawn)."""
+    import pyarrow.parquet as pq
+
+    trials = []
+    for row in pq.read_table(path).to_pylist():
+        failures = row.get("capture_failures") or ""
+        trials.append({"index": row["trial"], "captured": bool(row["captured"]),
+                       "capture_failures": [f for f in failures.split("; ") if f],
+                       "q0": [row.get("gamma", 0.0), row["psi"], row["z_o"], row["theta"],
+                              row["phi"]],
+                       "nu0": [row["gamma_dot"], row["psi_dot"]],
+                       "time_to_capture": row.get("time_to_capture", math.nan)})
+    return sorted(trials, key=lambda t: t["index"])
 
 
 def basin_figure(trials: list[dict], title: str, path: Path, gamma_dot_d: float) -> Path:
@@ -115,19 +135,21 @@ def main() -> None:
     parser.add_argument("files", nargs="*", type=Path)
     parser.add_argument("--out", type=Path, default=Path("docs/figures/capture"))
     parser.add_argument("--gamma-dot-d", type=float, default=4 * math.pi * 0.025 / 0.3)
+    parser.add_argument("--name", default=None,
+                        help="the figure's name (basin_NAME.png; default the file's stem)")
     parser.add_argument("--transient", type=int, default=None, metavar="INDEX",
                         help="also draw the transient of launch draw INDEX")
     args = parser.parse_args()
     if args.transient is not None:
         print(transient_figure(args.transient, 8.0, args.out / "transient.png"))
     for path in args.files:
-        trials = load(path)
-        figure = basin_figure(trials, path.stem, args.out / f"basin_{path.stem}.png",
-                              args.gamma_dot_d)
+        trials = load_sweep(path) if path.suffix == ".parquet" else load(path)
+        name = args.name or path.stem
+        figure = basin_figure(trials, name, args.out / f"basin_{name}.png", args.gamma_dot_d)
         ttc = np.array([t["time_to_capture"] for t in trials if t["captured"]], dtype=float)
         k, n = int(sum(bool(t["captured"]) for t in trials)), len(trials)
         low, high = wilson_interval(k, n)
-        line = f"{path.stem}: {k}/{n} [{low:.3f}, {high:.3f}]"
+        line = f"{name}: {k}/{n} [{low:.3f}, {high:.3f}]"
         if ttc.size:
             line += (f"; time to capture median {np.median(ttc):.2f} s, "
                      f"max {ttc.max():.2f} s")

@@ -11,13 +11,21 @@ import math
 import numpy as np
 import pytest
 
+from hoop_core.arm.closed_loop import run_arm_closed_loop
+from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.backstepping import backstepping_law
-from hoop_core.control.capture import CaptureConfig, ContactGuard, ReferenceGovernor
+from hoop_core.control.capture import (
+    CaptureConfig,
+    ContactGuard,
+    LqrHandover,
+    ReferenceGovernor,
+)
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.control.npfl import npfl_u_p, pole_input, projector, reduce_hoop_dynamics
 from hoop_core.control.tick import ControlTick
 from hoop_core.estimation.camera_estimator import HoopEstimate
+from hoop_core.integrate import COMPLETED
 from hoop_core.launch_set import LaunchSet, launch_draw
 from hoop_core.model import HoopPoleModel
 from hoop_core.offline import main
@@ -108,6 +116,58 @@ def test_governor_holds_its_references_over_a_limited_period() -> None:
     free.update(0.0, 0.8, 0.25)
     free.hold()
     assert free.update(0.005, 0.0, 0.0)[0] > 0.8 and free.held_updates == 0
+
+
+def test_lqr_handover_waits_on_the_orbit_then_ramps_monotonically() -> None:
+    config = CaptureConfig(lqr_gamma_scale=0.1, handover_settle=1.0, handover_time=2.0)
+    handover = LqrHandover(1.0, 0.3, config)
+    q, nu = np.zeros(9), np.zeros(6)
+    q[2], nu[0] = 0.3 + 0.004, 1.0 - 0.015  # inside the band (5 mm, 0.02 rad/s)
+    off = q.copy()
+    off[1] = 0.02  # psi outside the band
+    weights = []
+    for k in range(1000):  # 5 s at 200 Hz; off the orbit once at 0.5 s: the settling restarts
+        t = 0.005 * k
+        weights.append(handover.update(t, off if k == 100 else q, nu))
+    w, t = np.array(weights), 0.005 * np.arange(1000)
+    assert (w[t < 1.5] == 0.0).all() and w[t >= 1.51].min() > 0.0  # settled 1 s from 0.505 s
+    assert (np.diff(w) >= 0.0).all() and w[-1] == 1.0
+    np.testing.assert_allclose(w[(t > 1.6) & (t < 3.4)], (t[(t > 1.6) & (t < 3.4)] - 1.505) / 2.0)
+    assert handover.update(5.0, off, nu) == 1.0  # once handed over it stays
+    handover.reset()
+    assert handover.weight == 0.0
+    with pytest.raises(ValueError, match="back"):
+        handover.update(1.0, q, nu), handover.update(0.5, q, nu)
+
+
+def test_controller_blends_the_capture_lqr_into_the_laws(model: HoopPoleModel) -> None:
+    """u_q is the capture design's before the hand-over and the law's after it."""
+    capture = CaptureConfig(lqr_gamma_scale=0.1, handover_settle=0.0, handover_time=0.0,
+                            guard=False)
+    q0, nu0 = launch_draw(model, GAMMA_DOT_D, 0, 3)
+    controller = HoopController(model, _config(capture=capture))
+    law = HoopController(model, _config(capture=dataclasses.replace(capture,
+                                                                    lqr_gamma_scale=None)))
+    x = np.concatenate([q0[5:], nu0[2:]])
+    x[:2] = 0.01  # the pole off its rest
+    q, nu = q0.copy(), nu0.copy()
+    q[5:], nu[2:] = x[:4], x[4:]
+    soft = controller.capture_stabilizer.u_q(x, 0.0, q[3])
+    assert not np.allclose(soft, controller.stabilizer.u_q(x, 0.0, q[3]))
+    before = controller.step(0.0, q, nu).u  # w = 0: the law with the capture's LQR design
+    expected = HoopController(model, dataclasses.replace(
+        _config(capture=dataclasses.replace(capture, lqr_gamma_scale=None)),
+        lqr=dataclasses.replace(_config().lqr, gamma_scale=0.1))).step(0.0, q, nu).u
+    np.testing.assert_allclose(before, expected, rtol=1e-9, atol=1e-9)
+    on = q.copy()
+    on[1] = on[4] = 0.0
+    on[2], nu_on = 0.3, nu.copy()
+    nu_on[0] = GAMMA_DOT_D
+    controller.step(0.005, on, nu_on)  # on the orbit, no settling, no ramp: handed over
+    assert controller.handover.weight == 1.0
+    law.step(0.0, q, nu), law.step(0.005, on, nu_on)  # the same governor history
+    np.testing.assert_allclose(controller.step(0.01, q, nu).u, law.step(0.01, q, nu).u,
+                               rtol=1e-9, atol=1e-9)
 
 
 class _FixedEstimate:
@@ -228,6 +288,29 @@ def test_launch_states_captured_inside_the_contact_constraints(model: HoopPoleMo
                               CaptureCriteria(tail=3.0))
     assert verdict["captured"], verdict["capture_failures"]
     assert controller.guard.active_steps > 0  # the guard did work
+
+
+ARM = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [0, 4])
+def test_arm_launch_states_converge_inside_every_limit(index: int) -> None:
+    """Launch draws of L (seed 0) on TALOS's arm with the scenario's controller (the arm's
+    capture strategy, `with_arm_capture`) and the torque QP: 5 s inside every joint limit
+    (the plant stops a run at one) with the contact pushing, and over the last second
+    inside SPEC §8's tail bounds (measured: inside from 2.5-3 s on, docs/capture.md)."""
+    model = HoopPoleModel(ARM.params, "xy_rxry")
+    q0, nu0 = launch_draw(model, ARM.gamma_dot_d, 0, index)
+    arm_run = run_arm_closed_loop(ARM, 5.0, start=(q0, nu0))
+    run = arm_run.run
+    assert run.stop_reason == COMPLETED
+    usage = arm_run.usage()
+    assert usage.peak_velocity_ratio < 1.0 and usage.peak_effort_ratio <= 1.0 + 1e-9
+    assert (usage.limit_margin > 0.0).all()
+    verdict = capture_verdict(run, 5.0, ARM.z_od, ARM.gamma_dot_d, CaptureCriteria(tail=1.0))
+    assert verdict["captured"], verdict["capture_failures"]
+    assert arm_run.summary()["arm_contact_normal_min"] > 0.5
 
 
 def test_offline_arm_run_writes_the_arm_section(tmp_path) -> None:

@@ -435,11 +435,17 @@ def orbit() -> tuple[np.ndarray, np.ndarray]:
 
 def test_orbit_closed_loop_with_the_qp_is_the_unconstrained_one(
         orbit: tuple[np.ndarray, np.ndarray]) -> None:
+    """On the orbit no bound binds: the QP's torques are §2's but for the disturbance
+    observer's compensation M c (`acceleration_feedback`; the first tick exactly §2's),
+    which keeps the run within a fraction of a millimetre of §2's."""
     qp = run_arm_closed_loop(SCENARIO, duration=1.0, start=orbit, shaping="qp")
     plain = run_arm_closed_loop(SCENARIO, duration=1.0, start=orbit, shaping="unconstrained")
     assert qp.run.stop_reason == COMPLETED
-    np.testing.assert_array_equal(qp.log.tau, plain.log.tau)  # no bound binds on the orbit
-    assert qp.saturated_steps == 0 and "QP shaping" in qp.saturation
+    assert not any(qp.bound_steps.values()) and "QP shaping" in qp.saturation
+    np.testing.assert_array_equal(qp.log.tau[0], plain.log.tau[0])
+    assert not np.array_equal(qp.log.tau, plain.log.tau)  # the observer acts
+    np.testing.assert_allclose(qp.run.q[:, 2], plain.run.q[:, 2], atol=2e-4)  # z_o [m]
+    np.testing.assert_allclose(qp.run.q[:, 5:], plain.run.q[:, 5:], atol=2e-3)  # the pole
 
 
 def test_a_fast_hoop_is_kept_inside_the_limits_by_the_qp(

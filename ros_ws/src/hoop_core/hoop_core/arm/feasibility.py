@@ -100,20 +100,21 @@ class ArmScenario:
         return initial_state(model, {"gamma_dot": gamma_dot, **(overrides or {})})
 
 
-# The arm's capture strategy (docs/capture.md): the pole LQR's Gamma of (45) 10 times the
-# working law's (gamma_scale 0.1 against SPEC §7.2's 0.01), with the capture governor and
-# guard. Measured on SPEC §8's launch set: the stiffer pole LQR keeps asking the arm's
-# wrists for more than they can do (the torque QP saturated in most ticks for 10 s and the
-# hoop sinking), the softer one lets the pole's zero dynamics lag while the hoop is caught.
-ARM_LQR_GAMMA_SCALE = 0.1
+# The arm's capture strategy (docs/capture.md): the capture governor and guard, and during
+# the capture the pole LQR's Gamma of (45) 10 times the working law's (gamma_scale 0.1
+# against SPEC §7.2's 0.01), handed over to the working law's LQR once the hoop is on the
+# orbit (`LqrHandover`). Measured on SPEC §8's launch set: with the working law's LQR the
+# pole's zero dynamics keep asking the arm's wrists for more than they can do (the torque
+# QP saturated in most ticks for 10 s, the hoop sinking); the softer one lets them lag
+# while the hoop is caught, but on the orbit it costs 0.90 / 0.89 of the effort / velocity
+# limits against the working law's 0.81 / 0.78, hence the hand-over.
+ARM_CAPTURE = CaptureConfig(lqr_gamma_scale=0.1)
 
 
-def with_arm_capture(config: ControllerConfig, capture: CaptureConfig | None = None
+def with_arm_capture(config: ControllerConfig, capture: CaptureConfig = ARM_CAPTURE
                      ) -> ControllerConfig:
-    """`config` with the arm's capture strategy: `capture` (default `CaptureConfig()`) and
-    the pole LQR's gamma_scale ARM_LQR_GAMMA_SCALE."""
-    return dataclasses.replace(config.with_lqr(gamma_scale=ARM_LQR_GAMMA_SCALE),
-                               capture=capture or CaptureConfig())
+    """`config` with the arm's capture strategy `capture` (default ARM_CAPTURE)."""
+    return dataclasses.replace(config, capture=capture)
 
 
 ARM_SCENARIOS: dict[str, ArmScenario] = {

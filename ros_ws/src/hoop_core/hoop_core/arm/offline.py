@@ -82,11 +82,8 @@ def main_arm(args: argparse.Namespace) -> int:
         scenario = setup.scenario
         config = config_from_args(args, scenario.params, scenario.gamma_dot_d)
         if args.controller == "default" and args.capture is None:
-            # the arm's working law carries its capture strategy (`with_arm_capture`)
-            # unless --capture off; a --gamma-scale given stays as given
-            arm = with_arm_capture(config)
-            config = arm if args.gamma_scale is None else dataclasses.replace(
-                arm, lqr=config.lqr)
+            # the arm's working law carries its capture strategy unless --capture off
+            config = with_arm_capture(config)
         q0, nu0 = arm_start(setup, parse_assignments(args.init))
         camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
                               drop_rate=args.drop_rate)

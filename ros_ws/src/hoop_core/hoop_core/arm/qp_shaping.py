@@ -55,6 +55,7 @@ about its centre of mass in world axes.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -93,6 +94,9 @@ class QPSettings:
     a bound counts as active if its dual is above this (ProxQP's scaled units);
     velocity_feedforward [-]: the fraction of the last period's measured acceleration
     error added to the box's prediction of the period's end (0: the model's qdd alone);
+    acceleration_feedback [-]: the fraction of it taken off the commanded acceleration
+    (a disturbance observer: the arm model's error, e.g. a pole heavier than the
+    shaping's, compensated; 0: off);
     task_tolerance [-]: a tick counts as `task` (not met) if the task error, relative to
     the demand in the W metric, exceeds it; box_penalty [-]: when no motion meets every
     bound, the weight (times M) of the pull into the box (the effort limits stay hard).
@@ -109,6 +113,7 @@ class QPSettings:
     task_tolerance: float = 1e-6
     box_penalty: float = 1e3
     velocity_feedforward: float = 1.0
+    acceleration_feedback: float = 1.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -313,11 +318,16 @@ class QPShapingController:
         singular task Jacobian, RuntimeError if ProxQP fails (named with its status)."""
         terms = self.shaping.terms(q, v, u, hoop_wrench)  # validates the input
         v = np.asarray(v, dtype=float)
+        settings = self.settings
         if self._last_motion is not None:  # the last period's acceleration error
             v_last, qdd_last = self._last_motion
-            self.disturbance = self.settings.velocity_feedforward * (
-                (v - v_last) / self.control_period - qdd_last)
-        box = self.box(np.asarray(q, dtype=float), v, self.disturbance)
+            self.disturbance = (v - v_last) / self.control_period - qdd_last
+        box = self.box(np.asarray(q, dtype=float), v,
+                       settings.velocity_feedforward * self.disturbance)
+        compensation = settings.acceleration_feedback * self.disturbance
+        if compensation.any():  # command qdd* - c so that qdd* + (d - c) is realized
+            terms = dataclasses.replace(terms, qdd=terms.qdd - compensation,
+                                        tau=terms.tau - terms.M @ compensation)
         qdd_star = terms.qdd
         self.last_solve_time = 0.0
         peak = float((np.abs(terms.tau) * self._inverse_limit).max())
@@ -335,7 +345,7 @@ class QPShapingController:
         limit = self.arm.effort_limit
         offset = terms.nle - terms.J.T @ terms.wrench  # tau = M qdd + offset
         tau = np.minimum(np.maximum(terms.M @ solution.qdd + offset, -limit), limit)
-        qp_dd_applied, u_applied = self.shaping.applied(terms, solution.qdd)
+        qp_dd_applied, u_applied = self.shaping.applied(terms, solution.qdd + compensation)
         self.shaping.qdd_applied = solution.qdd
         self._last_motion = (v.copy(), solution.qdd)
         self._count(box, solution, peak)

@@ -12,6 +12,11 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   the torque QP's nearest feasible motion: `ControlTick.applied`), `hold` keeps the
   references where they are over the next period (anti-wind-up: the law is static, only
   the references move, and they wait for the arm to catch up).
+- `LqrHandover` (with `lqr_gamma_scale`): during the capture the pole LQR (44) is a
+  softer design (Gamma of (45) times `lqr_gamma_scale` instead of the law's), which asks
+  less of an arm at its limits while the hoop is caught; once the hoop has stayed within
+  `handover_band` of the orbit's targets for `handover_settle`, the gain moves linearly
+  to the law's own over `handover_time` (monotone: it never goes back).
 - `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
   is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
   u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
@@ -47,6 +52,11 @@ class CaptureConfig:
     xi1_saturation_start [m]: the law's delta of delta tanh(xi_1 / delta) in f_psi at the
     start (None: the law's own from the start), moved to the law's own at
     xi1_saturation_rate [m/s] (a gentle climb while the launch transient settles);
+    lqr_gamma_scale: the pole LQR's gamma_scale during the capture (None: the law's own
+    design throughout); handover_band: (|z_o - z_od| [m], |gamma_dot - gamma_dot_d|
+    [rad/s], |psi| and |phi| [rad]) inside which the hoop counts as on the orbit;
+    handover_settle [s]: how long it must stay inside before the hand-over to the law's
+    LQR; handover_time [s]: the hand-over's duration (`LqrHandover`);
     hold_on_limit: the governor holds its references over each period whose input the
     actuators limited (`ReferenceGovernor.hold`); guard: apply the contact guard;
     normal_min [N]: the least normal force it keeps;
@@ -62,6 +72,10 @@ class CaptureConfig:
     z_rate: float | None = None
     xi1_saturation_start: float | None = 0.005
     xi1_saturation_rate: float = 0.01
+    lqr_gamma_scale: float | None = None
+    handover_band: tuple[float, float, float] = (0.005, 0.02, 0.01)
+    handover_settle: float = 1.0
+    handover_time: float = 2.0
     hold_on_limit: bool = True
     guard: bool = True
     normal_min: float = 0.7
@@ -76,7 +90,15 @@ class CaptureConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive and finite, got {value}")
-        for name in ("z_rate", "xi1_saturation_start"):
+        for name in ("handover_settle", "handover_time"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"capture {name} must be non-negative, got {value}")
+        if len(self.handover_band) != 3 or not all(
+                math.isfinite(b) and b > 0.0 for b in self.handover_band):
+            raise ValueError(f"capture handover_band must be three positive bounds, got "
+                             f"{self.handover_band}")
+        for name in ("z_rate", "xi1_saturation_start", "lqr_gamma_scale"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive or None, got {value}")
@@ -158,6 +180,48 @@ class ReferenceGovernor:
         self._t = t
         self._hold = False
         return self.gamma_dot_ref, self.z_ref
+
+
+class LqrHandover:
+    """The weight w in [0, 1] of the law's pole LQR gain against the capture's
+    (u_q = -(w K_law + (1 - w) K_capture) x, module docstring): 0 until the hoop has been
+    inside `config.handover_band` of (z_od, gamma_dot_d, psi = phi = 0) for
+    `handover_settle` [s], then rising at 1 / `handover_time`; once it rises it never
+    falls (`reset` restarts it)."""
+
+    def __init__(self, gamma_dot_d: float, z_od: float, config: CaptureConfig) -> None:
+        self.gamma_dot_d, self.z_od, self.config = gamma_dot_d, z_od, config
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the capture's LQR (w = 0), the settling forgotten."""
+        self.weight = 0.0
+        self.began = math.nan  # [s]: when the hand-over began
+        self._inside_since = math.nan
+        self._t = math.nan
+
+    def update(self, t: float, q: np.ndarray, nu: np.ndarray) -> float:
+        """w at time t [s] for the state (q, nu) (SPEC §1 order); ValueError if time goes
+        back."""
+        if t < self._t:
+            raise ValueError(f"hand-over time went back: {t} after {self._t}")
+        self._t = t
+        config = self.config
+        if math.isnan(self.began):
+            dz, dgd, angle = config.handover_band
+            if (abs(q.item(2) - self.z_od) <= dz and abs(nu.item(0) - self.gamma_dot_d) <= dgd
+                    and abs(q.item(1)) <= angle and abs(q.item(4)) <= angle):
+                if math.isnan(self._inside_since):
+                    self._inside_since = t
+                if t - self._inside_since >= config.handover_settle:
+                    self.began = self._inside_since + config.handover_settle
+            else:
+                self._inside_since = math.nan
+        if not math.isnan(self.began):
+            elapsed = t - self.began
+            self.weight = (1.0 if elapsed >= config.handover_time
+                           else elapsed / config.handover_time)
+        return self.weight
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hoop_core.control.backstepping import BacksteppingGains, backstepping_law
-from hoop_core.control.capture import CaptureConfig, ContactGuard, ReferenceGovernor
+from hoop_core.control.capture import (
+    CaptureConfig,
+    ContactGuard,
+    LqrHandover,
+    ReferenceGovernor,
+)
 from hoop_core.control.npfl import (
     npfl_u_p,
     pole_input,
@@ -101,6 +106,13 @@ class HoopController:
                                                 gains.xi1_saturation))
         self.guard = (None if capture is None or not capture.guard
                       else ContactGuard(model, capture))
+        # the capture's softer pole LQR, handed over to the law's once on the orbit
+        self.capture_stabilizer = self.handover = None
+        if capture is not None and capture.lqr_gamma_scale is not None and config.nullspace:
+            self.capture_stabilizer = PoleStabilizer(
+                model, gains.gamma_dot_d, gains.z_od,
+                replace(config.lqr, gamma_scale=capture.lqr_gamma_scale))
+            self.handover = LqrHandover(gains.gamma_dot_d, gains.z_od, capture)
 
     def step(self, t: float, q: np.ndarray, nu: np.ndarray,
              gains: BacksteppingGains | None = None) -> ControlOutput:
@@ -123,6 +135,10 @@ class HoopController:
         else:
             x = np.concatenate([q[5:], nu[2:]])
             u_q = self.stabilizer.u_q(x, t, q.item(3))  # (44)
+            if self.handover is not None:
+                w = self.handover.update(t, q, nu)
+                if w < 1.0:
+                    u_q = w * u_q + (1.0 - w) * self.capture_stabilizer.u_q(x, t, q.item(3))
         u = pole_input(M_p, proj, u_p, u_q)  # (10)
         v_p = hoop.v_p
         if self.guard is not None:
