@@ -34,6 +34,9 @@ SETUP = ArmSetup(SCENARIO)
 BODY = ApparentBody.from_params(SCENARIO.params)
 T = SCENARIO.control_period
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+# For ticks at unrelated states (not a plant's sequence): no disturbance measured or fed
+INDEPENDENT_SETTINGS = {"velocity_feedforward": 0.0, "acceleration_feedback": 0.0}
+INDEPENDENT = QPSettings(**INDEPENDENT_SETTINGS)
 unit = st.floats(0.0, 1.0, allow_nan=False)
 signed = st.floats(-1.0, 1.0, allow_nan=False)
 
@@ -298,7 +301,9 @@ def test_effort_bound_demand_matches_an_independent_bounded_least_squares(
 
 def test_without_active_bounds_it_is_the_unconstrained_shaping(arm: TalosArm) -> None:
     rng = np.random.default_rng(3)
-    qp = QPShapingController(arm, BODY, lookahead=0.5 * T, control_period=T)
+    # independent states, not a plant's sequence: no period's error to measure
+    qp = QPShapingController(arm, BODY, lookahead=0.5 * T, control_period=T,
+                             settings=INDEPENDENT)
     plain = InertiaShapingController(arm, BODY, lookahead=0.5 * T)
     for _ in range(20):
         q, v = arm.q_nominal + 0.02 * rng.standard_normal(7), 0.1 * rng.standard_normal(7)
@@ -329,7 +334,7 @@ def test_without_active_bounds_it_is_the_unconstrained_shaping(arm: TalosArm) ->
 def test_u_applied_is_what_the_realized_acceleration_corresponds_to(
         arm: TalosArm, kind: str) -> None:
     rng = np.random.default_rng(5)
-    controller = (qp_controller(arm) if kind == "qp"
+    controller = (qp_controller(arm, **INDEPENDENT_SETTINGS) if kind == "qp"
                   else InertiaShapingController(arm, BODY))
     q, v = arm.q_nominal + 0.05 * rng.standard_normal(7), 0.2 * rng.standard_normal(7)
     wrench = np.array([2.0, -4.0, 6.0, 0.5, -0.4, 0.2])
@@ -370,7 +375,7 @@ def test_apparent_force_inverts_the_apparent_acceleration(
 
 def test_active_bounds_are_counted_by_kind_and_logged_once(
         arm: TalosArm, caplog: pytest.LogCaptureFixture) -> None:
-    controller = qp_controller(arm)
+    controller = qp_controller(arm, **INDEPENDENT_SETTINGS)  # the same state twice
     q, v = arm.q_nominal, 0.9 * arm.velocity_limit * np.array([0, 0, 0, 0, 0, 1.0, 0])
     with caplog.at_level(logging.WARNING, logger="hoop_core.arm.qp_shaping"):
         for _ in range(2):
