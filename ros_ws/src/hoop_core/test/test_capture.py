@@ -125,8 +125,8 @@ def test_lqr_handover_waits_on_the_orbit_then_ramps_monotonically() -> None:
     q[2], nu[0] = 0.3 + 0.004, 1.0 - 0.015  # inside the band (5 mm, 0.02 rad/s)
     off = q.copy()
     off[1] = 0.02  # psi outside the band
-    weights = []
-    for k in range(1000):  # 5 s at 200 Hz; off the orbit once at 0.5 s: the settling restarts
+    weights = [handover.update(0.0, off, nu)]  # launched off the orbit
+    for k in range(1, 1000):  # 5 s at 200 Hz; off the orbit once at 0.5 s: the settling restarts
         t = 0.005 * k
         weights.append(handover.update(t, off if k == 100 else q, nu))
     w, t = np.array(weights), 0.005 * np.arange(1000)
@@ -136,6 +136,8 @@ def test_lqr_handover_waits_on_the_orbit_then_ramps_monotonically() -> None:
     assert handover.update(5.0, off, nu) == 1.0  # once handed over it stays
     handover.reset()
     assert handover.weight == 0.0
+    assert handover.update(0.0, q, nu) == 1.0  # a start on the orbit: the law's at once
+    handover.reset()
     with pytest.raises(ValueError, match="back"):
         handover.update(1.0, q, nu), handover.update(0.5, q, nu)
 

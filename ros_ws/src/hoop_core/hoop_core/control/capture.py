@@ -16,7 +16,8 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   softer design (Gamma of (45) times `lqr_gamma_scale` instead of the law's), which asks
   less of an arm at its limits while the hoop is caught; once the hoop has stayed within
   `handover_band` of the orbit's targets for `handover_settle`, the gain moves linearly
-  to the law's own over `handover_time` (monotone: it never goes back).
+  to the law's own over `handover_time` (monotone: it never goes back; a start on the
+  orbit has the law's at once).
 - `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
   is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
   u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
@@ -187,7 +188,8 @@ class LqrHandover:
     (u_q = -(w K_law + (1 - w) K_capture) x, module docstring): 0 until the hoop has been
     inside `config.handover_band` of (z_od, gamma_dot_d, psi = phi = 0) for
     `handover_settle` [s], then rising at 1 / `handover_time`; once it rises it never
-    falls (`reset` restarts it)."""
+    falls (`reset` restarts it). A run that starts inside the band (on the orbit: nothing
+    to capture) has the law's LQR from its first update."""
 
     def __init__(self, gamma_dot_d: float, z_od: float, config: CaptureConfig) -> None:
         self.gamma_dot_d, self.z_od, self.config = gamma_dot_d, z_od, config
@@ -205,12 +207,14 @@ class LqrHandover:
         back."""
         if t < self._t:
             raise ValueError(f"hand-over time went back: {t} after {self._t}")
-        self._t = t
+        first, self._t = math.isnan(self._t), t
         config = self.config
         if math.isnan(self.began):
             dz, dgd, angle = config.handover_band
             if (abs(q.item(2) - self.z_od) <= dz and abs(nu.item(0) - self.gamma_dot_d) <= dgd
                     and abs(q.item(1)) <= angle and abs(q.item(4)) <= angle):
+                if first:  # started on the orbit: the law's LQR at once
+                    self.began = t - config.handover_time
                 if math.isnan(self._inside_since):
                     self._inside_since = t
                 if t - self._inside_since >= config.handover_settle:
