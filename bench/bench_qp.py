@@ -18,7 +18,8 @@ Prints the medians and 99th percentiles [us] and `uptime` (the machine is shared
 the loops' real-time factors (wall clock) and CPU-time factors (simulated time per
 process CPU second).
 
-Run: .venv/bin/python bench/bench_qp.py [--duration 2] [--loop 5] [--repeat 2]
+Run: .venv/bin/python bench/bench_qp.py [--duration 2] [--loop 5] [--repeat 2] [--launch 0]
+(timing figures: under `chrt -f 50`, docs/arm.md §8)
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
 from hoop_core.arm.inertia_shaping import InertiaShapingController
 from hoop_core.arm.qp_shaping import QPShapingController
+from hoop_core.launch_set import launch_draw
+from hoop_core.model import HoopPoleModel
 
 SCENARIO = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
 
@@ -128,6 +131,9 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=2.0, help="recorded loops [s]")
     parser.add_argument("--loop", type=float, default=5.0, help="timed loops [s]")
     parser.add_argument("--repeat", type=int, default=2, help="timed loops per shaping")
+    parser.add_argument("--launch", type=int, default=None, metavar="INDEX",
+                        help="also time the QP loop from launch draw INDEX of SPEC §8's L "
+                             "(seed 0: the capture transient, the QP solving)")
     args = parser.parse_args()
     print(f"uptime: {os.popen('uptime').read().strip()}")
     orbit = steady_orbit_state(SCENARIO)
@@ -143,6 +149,15 @@ def main() -> None:
             started = time.process_time()
             run = run_arm_closed_loop(SCENARIO, args.loop, orbit, shaping=shaping)
             cpu = time.process_time() - started  # with the loop's set-up (a few 0.1 s)
+            values.append((run.realtime_factor, float(run.run.t[-1]) / cpu))
+    if args.launch is not None:
+        model = HoopPoleModel(SCENARIO.params, "xy_rxry")
+        launch = launch_draw(model, SCENARIO.gamma_dot_d, 0, args.launch)
+        factors[f"qp, launch draw {args.launch}"] = values = []
+        for _ in range(args.repeat):
+            started = time.process_time()
+            run = run_arm_closed_loop(SCENARIO, args.loop, launch)
+            cpu = time.process_time() - started
             values.append((run.realtime_factor, float(run.run.t[-1]) / cpu))
     for shaping, values in factors.items():
         print(f"  {shaping}: real-time factor " + ", ".join(f"{f:.2f}" for f, _ in values)
