@@ -32,6 +32,9 @@ accelerations, the dynamics eliminating the torques, bounds as linear constraint
   velocity the plant reached minus v + T qdd_applied, over T: the hoop's wrench moving
   within the period, the torques held; `velocity_feedforward` times it), so the box on qdd
   is shifted by -d (docs/arm.md §8: it halves the margin the error uses up).
+- A disturbance observer on the same d: the target becomes qdd* - c, c =
+  `acceleration_feedback` d, so that a persistent model error (the real pole heavier
+  than the shaping's) is compensated; what is reported applied is for qdd + c.
 
 When qdd* satisfies every bound it is the QP's unique minimizer (zero cost, H positive
 definite) and no QP is solved; otherwise proxsuite's dense ProxQP (one object reused
