@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hoop_core.arm.closed_loop import run_arm_closed_loop
-from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
+from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.backstepping import backstepping_law
 from hoop_core.control.capture import (
@@ -313,6 +313,18 @@ def test_arm_launch_states_converge_inside_every_limit(index: int) -> None:
     verdict = capture_verdict(run, 5.0, ARM.z_od, ARM.gamma_dot_d, CaptureCriteria(tail=1.0))
     assert verdict["captured"], verdict["capture_failures"]
     assert arm_run.summary()["arm_contact_normal_min"] > 0.5
+
+
+def test_arm_strategy_from_the_orbit_is_the_working_law_bit_for_bit() -> None:
+    """A run that starts on the orbit has nothing to capture: the arm's strategy (its
+    governor at the targets, the law's LQR, the idle guard) commands what the working law
+    alone does, torque for torque (0.5 s)."""
+    start = steady_orbit_state(ARM)
+    runs = [run_arm_closed_loop(ARM, 0.5, start=start,
+                                controller_config=ARM.controller_config(capture))
+            for capture in (True, False)]
+    np.testing.assert_array_equal(runs[0].log.tau, runs[1].log.tau)
+    np.testing.assert_array_equal(runs[0].run.u, runs[1].run.u)
 
 
 def test_offline_arm_run_writes_the_arm_section(tmp_path) -> None:

@@ -8,7 +8,8 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   saturation delta of xi_1 in f_psi (SPEC §7.1) grows from a small start to the law's, so
   that the law's error terms, and with them the accelerations it asks, stay small while
   the launch transient settles. Each reference moves monotonically and never passes its
-  target. While the actuators cannot apply the law's input (TALOS's arm at a joint limit,
+  target (a start on the orbit, where the arm's strategy's hand-over band says so: at the
+  targets at once). While the actuators cannot apply the law's input (TALOS's arm at a joint limit,
   the torque QP's nearest feasible motion: `ControlTick.applied`), `hold` keeps the
   references where they are over the next period (anti-wind-up: the law is static, only
   the references move, and they wait for the arm to catch up).
@@ -153,12 +154,17 @@ class ReferenceGovernor:
         return (self.gamma_dot_ref == self.gamma_dot_d and self.z_ref == self.z_od
                 and self.delta == self.xi1_saturation)
 
-    def update(self, t: float, gamma_dot: float, z_o: float) -> tuple[float, float]:
+    def update(self, t: float, gamma_dot: float, z_o: float, on_orbit: bool = False
+               ) -> tuple[float, float]:
         """(gamma_dot reference [rad/s], z_o reference [m]) at time t [s], given the measured
         gamma_dot and z_o (used by the first call only); the saturation's delta is then
-        `self.delta`. ValueError if time goes back."""
+        `self.delta`. on_orbit (first call only): the hoop starts on the orbit, nothing to
+        capture: the references start at their targets. ValueError if time goes back."""
         config = self.config
-        if math.isnan(self._t):
+        if math.isnan(self._t) and on_orbit:
+            self.gamma_dot_ref, self.z_ref = self.gamma_dot_d, self.z_od
+            self.delta = self.xi1_saturation
+        elif math.isnan(self._t):
             self.gamma_dot_ref = gamma_dot
             self.z_ref = z_o if config.z_rate is not None else self.z_od
             start = config.xi1_saturation_start
@@ -202,6 +208,12 @@ class LqrHandover:
         self._inside_since = math.nan
         self._t = math.nan
 
+    def on_orbit(self, q: np.ndarray, nu: np.ndarray) -> bool:
+        """The hoop of (q, nu) inside `handover_band` of the orbit's targets."""
+        dz, dgd, angle = self.config.handover_band
+        return (abs(q.item(2) - self.z_od) <= dz and abs(nu.item(0) - self.gamma_dot_d) <= dgd
+                and abs(q.item(1)) <= angle and abs(q.item(4)) <= angle)
+
     def update(self, t: float, q: np.ndarray, nu: np.ndarray) -> float:
         """w at time t [s] for the state (q, nu) (SPEC §1 order); ValueError if time goes
         back."""
@@ -210,17 +222,15 @@ class LqrHandover:
         first, self._t = math.isnan(self._t), t
         config = self.config
         if math.isnan(self.began):
-            dz, dgd, angle = config.handover_band
-            if (abs(q.item(2) - self.z_od) <= dz and abs(nu.item(0) - self.gamma_dot_d) <= dgd
-                    and abs(q.item(1)) <= angle and abs(q.item(4)) <= angle):
-                if first:  # started on the orbit: the law's LQR at once
-                    self.began = t - config.handover_time
+            if not self.on_orbit(q, nu):
+                self._inside_since = math.nan
+            elif first:  # started on the orbit: the law's LQR at once
+                self.began = t - config.handover_time
+            else:
                 if math.isnan(self._inside_since):
                     self._inside_since = t
                 if t - self._inside_since >= config.handover_settle:
                     self.began = self._inside_since + config.handover_settle
-            else:
-                self._inside_since = math.nan
         if not math.isnan(self.began):
             elapsed = t - self.began
             self.weight = (1.0 if elapsed >= config.handover_time

@@ -125,7 +125,8 @@ class HoopController:
         reduced = reduce_hoop_dynamics(M_h, c_h, T_h, M_p, c_p)
         gains = gains or self.config.backstepping
         if self.governor is not None:
-            gamma_dot_ref, z_ref = self.governor.update(t, nu.item(0), q.item(2))
+            on_orbit = self.handover is not None and self.handover.on_orbit(q, nu)
+            gamma_dot_ref, z_ref = self.governor.update(t, nu.item(0), q.item(2), on_orbit)
             gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref,
                             xi1_saturation=self.governor.delta)
         hoop = backstepping_law(q[:5], nu[:2], gains, self.model.params.l_h)
