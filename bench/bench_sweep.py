@@ -23,7 +23,9 @@ The machine is shared: the load average (`os.getloadavg`) is printed before and 
 and wall-time figures are only as good as the load allows.
 
 Run: nice -n 10 .venv/bin/python bench/bench_sweep.py [--trials 12] [--duration 10]
-     [--arm-trials 3] [--arm-duration 2] [--no-ray]
+     [--arm-trials 3] [--arm-duration 2] [--no-ray] [--ray-only] [--no-rates]
+On a machine shared with other work, `chrt -f 50` before it (SCHED_FIFO, root or an
+rtprio limit) keeps the other processes off its cores for the measurement.
 """
 
 from __future__ import annotations
@@ -135,6 +137,8 @@ def main() -> None:
     parser.add_argument("--arm-trials", type=int, default=3)
     parser.add_argument("--arm-duration", type=float, default=2.0)
     parser.add_argument("--no-ray", action="store_true")
+    parser.add_argument("--no-rates", action="store_true",
+                        help="skip the trials-per-CPU-second figures (timings only)")
     parser.add_argument("--ray-only", action="store_true", help="skip the CPU rates and "
                                                                 "local timings")
     args = parser.parse_args()
@@ -149,8 +153,9 @@ def main() -> None:
 def local(ideal, args) -> tuple[float, float]:
     """The CPU rates and the local backend's timings (printed); the wall times [s] of
     the ideal trials with 1 and 2 jobs."""
-    print(f"ideal pole, launch set: {cpu_rate(ideal)}")
-    if args.arm_trials:
+    if not args.no_rates:
+        print(f"ideal pole, launch set: {cpu_rate(ideal)}")
+    if args.arm_trials and not args.no_rates:
         launch = spec_of("talos_arm", args.arm_duration, args.arm_trials)
         print(f"TALOS arm, launch set: {cpu_rate(launch)}")
         orbit = spec_of("talos_arm", args.arm_duration, args.arm_trials, arm_orbit_fixed())
@@ -173,9 +178,10 @@ def ray_part(ideal, timings: tuple[float, float] | None) -> None:
     init1, ray1, task1 = ray_wall(ideal, 1)
     init2, ray2, task2 = ray_wall(ideal, 2)
     per_trial = local1 / ideal.trials
+    per_30s = per_trial * 30.0 / ideal.duration  # a 30 s trial's wall time, by this bench's
     print(f"ray, no-op tasks: {task1 * 1e3:.1f} ms per task on 1 CPU, {task2 * 1e3:.1f} "
           f"ms on 2 CPUs; {task1 / per_trial:.2%} of this bench's trial (wall), "
-          f"{task1 / 2.9:.2%} of a 30 s ideal trial's 2.9 CPU-s ({load()})")
+          f"{task1 / per_30s:.2%} of a 30 s ideal trial's {per_30s:.2f} s ({load()})")
     print(f"ray, local runtime (ray.init {init1:.2f} s and {init2:.2f} s, excluded): "
           f"1 CPU {ray1:.2f} s, 2 CPUs {ray2:.2f} s, speed-up {ray1 / ray2:.2f}x; "
           f"overhead per trial vs local: 1 CPU {(ray1 - local1) / ideal.trials * 1e3:.0f} "
