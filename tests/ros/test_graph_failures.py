@@ -32,6 +32,7 @@ def test_arm_plant_refuses_the_contact_world(tmp_path, launch):
     assert "parameter 'physics'" in result.stderr and "talos_arm" in result.stderr
 
 
+@pytest.mark.wallclock
 def test_killed_controller_ends_the_run_with_an_error(tmp_path, start_launch,
                                                      child_pid, wait_running):
     out = tmp_path / "run"

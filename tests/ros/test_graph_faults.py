@@ -163,6 +163,7 @@ def _run_processes(out: Path) -> list[int]:
     return pids
 
 
+@pytest.mark.wallclock
 @pytest.mark.parametrize("moment", ["starting", "running"])
 def test_ctrl_c_ends_everything_quickly_with_a_complete_bag(tmp_path, start_launch,
                                                            child_pid, wait_running, moment):
@@ -197,6 +198,7 @@ def test_ctrl_c_ends_everything_quickly_with_a_complete_bag(tmp_path, start_laun
         assert "interrupted at t =" in (out / "summary.json").read_text()
 
 
+@pytest.mark.wallclock
 @pytest.mark.parametrize("node", ["hoop_sim.sim_node", "hoop_vision_emu.vision_node"])
 def test_killed_node_ends_the_run_naming_it(tmp_path, start_launch, child_pid,
                                             wait_running, node):
@@ -223,6 +225,7 @@ def test_killed_node_ends_the_run_naming_it(tmp_path, start_launch, child_pid,
     assert counts[POLE_JOINT_STATES] > 10
 
 
+@pytest.mark.wallclock
 @pytest.mark.skip(reason="issue #16 (open): in real time the stale-estimate safe hold "
                   "sometimes begins at 0.25-0.7 s, before the camera is stopped (the first "
                   "frames late under SCHED_FIFO scheduling), seen in 2 of the last 3 runs; "

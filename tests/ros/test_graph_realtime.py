@@ -15,7 +15,7 @@ from hoop_core.scenario import initial_state
 
 DURATION = 3.0
 T = 0.005
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.wallclock]
 
 
 def test_realtime_run_reports_timing_and_matches_lockstep_until_a_held_command(

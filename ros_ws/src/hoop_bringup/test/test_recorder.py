@@ -27,6 +27,9 @@ from hoop_bringup.bag.reader import bag_info, iter_messages
 
 TOPICS = {"/clock": Clock, "/pole/joint_states": JointState}
 STARTUP_TIMEOUT_S = 20.0
+# Paced publishing (messages per wall second) and the shm files of a killed recorder (which
+# a parallel test's clean-up could remove first): run alone.
+pytestmark = pytest.mark.wallclock
 
 
 class Publishers:

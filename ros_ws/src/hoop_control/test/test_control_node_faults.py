@@ -169,6 +169,7 @@ def test_bad_inputs_are_dropped_counted_and_never_used(tmp_path):
     assert "dropped a message" in output
 
 
+@pytest.mark.wallclock
 def test_pole_state_stale_in_realtime_goes_to_safe_hold(tmp_path):
     """Realtime, sim time from the peer: after 20 answered states the pole states stop
     while /clock goes on; past hold_after the controller reports a safe hold, and once

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import time
 
 import numpy as np
 import pytest
@@ -265,14 +264,12 @@ def test_backward_with_terminal_value(mathieu_solutions):
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_solve_time_n8_m4_n200(method):
+def test_solves_n8_m4_n200(method):
+    """The size of the pole's design (8 states, 4 inputs, a 200-point grid) is solved and
+    stabilizing (its time is a benchmark figure: bench/bench_periodic_lqr.py)."""
     A, B, G, Gamma, T = mathieu_system(N=200, masses=4, forces=4)
-    solve_periodic_riccati(A, B, G, Gamma, T, method=method)  # warm-up (imports, caches)
-    start = time.perf_counter()
     sol = solve_periodic_riccati(A, B, G, Gamma, T, method=method)
-    elapsed = time.perf_counter() - start
     assert sol.is_stabilizing
-    assert elapsed < 2.0, f"{method}: {elapsed:.2f} s (hard limit 2 s, target 0.2 s)"
 
 
 # -------------------------------------------------------------- closed-loop multipliers
