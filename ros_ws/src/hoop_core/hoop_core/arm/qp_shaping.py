@@ -58,7 +58,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from proxsuite import proxqp
 
 from hoop_core.arm.inertia_shaping import (
     ApparentBody,
@@ -68,6 +67,7 @@ from hoop_core.arm.inertia_shaping import (
     ShapingTerms,
 )
 from hoop_core.arm.talos import TalosArm
+from hoop_core.proxqp import proxqp
 
 _LOG = logging.getLogger(__name__)
 BOUND_KINDS = ("effort", "velocity", "position", "conflict", "infeasible", "task")

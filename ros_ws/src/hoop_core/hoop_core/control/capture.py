@@ -28,10 +28,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import proxsuite
 
 from hoop_core.control.npfl import solve_spd
 from hoop_core.model import HoopPoleModel
+from hoop_core.proxqp import proxqp
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,7 @@ class ContactGuard:
         self._facets = np.column_stack([np.cos(angles), np.sin(angles)])
         self._mu = config.friction_max * math.cos(math.pi / config.facets)
         n_in = 2 + config.facets  # normal, facets, slack >= 0
-        self._qp = proxsuite.proxqp.dense.QP(m + 1, 0, n_in)
+        self._qp = proxqp.dense.QP(m + 1, 0, n_in)
         self._qp.settings.eps_abs = 1e-9
         self._qp.settings.verbose = False
         self._l = np.full(n_in, -1e20)
