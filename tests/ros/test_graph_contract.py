@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 
+import numpy as np
 import pytest
 import yaml
 from hoop_graph import contract
@@ -49,7 +50,7 @@ def test_launcher_merges_files_and_options(tmp_path):
     args = argparse.Namespace(config=config, mode="realtime", real_time_factor=2, duration=4,
                               plant=None, arm_scenario=None, physics="mujoco",
                               init=["z_o=0.1"], seed=3,
-                              estimator="truth_samples")
+                              estimator="truth_samples", capture=None)
     params = launch.merged_parameters(config)
     launch.apply_options(params, args, tmp_path / "bag")
     settings = launch.check_parameters(params)
@@ -77,7 +78,7 @@ def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
     def settings_for(**options):
         values = dict(config=None, mode=None, real_time_factor=None, duration=None,
                       plant="talos_arm", arm_scenario=None, physics=None, init=[], seed=None,
-                      estimator=None)
+                      estimator=None, capture=None)
         values.update(options)
         params = launch.merged_parameters(None)
         launch.apply_options(params, argparse.Namespace(**values), tmp_path / "bag")
@@ -97,5 +98,37 @@ def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
     assert params["hoop_sim"]["plant"] == params["hoop_control"]["plant"] == "talos_arm"
     with pytest.raises(launch.LaunchError, match="parameter 'physics'"):
         settings_for(physics="mujoco")
+    assert control.cold_start is None and control.config.capture is None  # the orbit's
+
+
+def test_arm_plant_from_a_launch_state_with_the_capture_strategy(tmp_path):
+    """--plant talos_arm --init: hoop_sim starts from the launch state of hoop-offline
+    --plant talos_arm --init (`arm_start`, the same function), hoop_control cold (no
+    orbit to hand over); --capture on gives it the capture strategy; a bad name is
+    refused naming initial_state."""
+    from hoop_core.arm.arm_mode import ArmSetup
+    from hoop_core.arm.offline import arm_start
+    from hoop_core.control.capture import CaptureConfig
+
+    def settings_for(**options):
+        values = dict(config=None, mode=None, real_time_factor=None, duration=None,
+                      plant="talos_arm", arm_scenario=None, physics=None, init=[], seed=None,
+                      estimator=None, capture=None)
+        values.update(options)
+        params = launch.merged_parameters(None)
+        launch.apply_options(params, argparse.Namespace(**values), tmp_path / "bag")
+        return params, launch.check_parameters(params)
+
+    init = ["z_o=0.29", "psi=-0.018", "gamma_dot=1.18"]
+    params, settings = settings_for(init=init, capture="on")
+    sim, control = settings["hoop_sim"], settings["hoop_control"]
+    q0, nu0 = arm_start(ArmSetup.named("spin1.5_lh045"),
+                        {"z_o": 0.29, "psi": -0.018, "gamma_dot": 1.18})
+    assert np.array_equal(sim.q0, q0) and np.array_equal(sim.nu0, nu0)
+    assert (sim.q0[5:] == 0.0).all() and (sim.nu0[2:] == 0.0).all()  # the pole at rest
+    assert params["hoop_control"]["cold_start"] is True and control.cold_start is not None
+    assert control.config.capture == CaptureConfig()
+    _, settings = settings_for(init=init, capture="off")
+    assert settings["hoop_control"].config.capture is None
     with pytest.raises(launch.LaunchError, match="parameter 'initial_state'"):
-        settings_for(init=["z_o=0.1"])
+        settings_for(init=["height=0.1"])

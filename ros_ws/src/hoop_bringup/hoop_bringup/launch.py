@@ -4,7 +4,8 @@ recorder) as separate processes, show its progress, stop it, and summarize the r
     hoop-launch [--duration S] [--mode lockstep|realtime] [--plant ideal|talos_arm]
                 [--arm-scenario NAME] [--physics model|mujoco]
                 [--estimator camera|truth_samples]
-                [--seed N] [--init NAME=VALUE ...] [--config FILE] [--out DIR]
+                [--seed N] [--init NAME=VALUE ...] [--capture on|off]
+                [--config FILE] [--out DIR]
                 [--real-time-factor X] [--domain-id N] [--no-rt] [--no-pin]
                 [--foxglove [PORT]] [--foxglove-host HOST] [--quiet]
 
@@ -16,11 +17,19 @@ anything starts (exit 2 with the parameter named). The merged result is written 
 talos_arm (TALOS's arm holds the pole: `--plant talos_arm`, or `plant` in a config file)
 every node gets the arm scenario's (`--arm-scenario`, default graph.yaml's arm_scenario)
 control_period and vision_period, hoop_sim its plant_dt and plant_method (RK4 at 1 ms:
-the offline arm loop's); hoop_control takes its spin and targets from it.
+the offline arm loop's); hoop_control takes its spin and targets from it. On the arm the
+run starts on the scenario's steady orbit, or with --init (hoop_sim's initial_state) from a
+launch state (SPEC §8: the scenario's initial state with the overrides, the pole at rest
+in its nominal pose, the arm at its nominal posture: hoop-offline --plant talos_arm
+--init's start); hoop_control then gets cold_start (its camera estimator is handed
+nothing, the orbit's state would be wrong: the pole is held until the estimate is good).
+--capture on|off: hoop_control's capture strategy (ControllerConfig.capture).
 
 The run folder (default runs/<date>-<time>-<mode>/) receives the bag of every topic
 (bag/, MCAP rosbag2), the nodes' output (logs/<node>.log), params.yaml, summary.json (the
-keys of hoop-offline's, computed from the bag; on the arm also `arm`: per joint the peak
+keys of hoop-offline's, computed from the bag; `capture`: SPEC §8's verdict,
+hoop_core.report.capture, with the law's start time of a cold start; on the arm also
+`arm`: per joint the peak
 torque and speed as fractions of the limits, the margins to the position limits and
 the saturated periods, the manipulability along the run and the saturation counts of
 hoop_control's shaping and of hoop_sim) and timeseries.npz.
@@ -93,6 +102,7 @@ from hoop_bringup.run_data import (
     GraphRun,
     NodeStatus,
     arm_summary,
+    capture_section,
     estimation_errors,
     summarize_run,
 )
@@ -284,6 +294,10 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
         sim["physics"] = args.physics
     if args.init:
         sim["initial_state"] = " ".join([str(sim.get("initial_state", "")), *args.init]).strip()
+    if sim.get("plant") == "talos_arm" and str(sim.get("initial_state", "")).strip():
+        params[CONTROL]["cold_start"] = True  # a launch state: no orbit to hand over
+    if args.capture is not None:
+        params[CONTROL]["capture"] = args.capture == "on"
     if args.seed is not None:
         params[VISION]["seed"] = args.seed
     if args.estimator is not None:
@@ -490,6 +504,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="hoop_control's hoop estimator (default: camera)")
     parser.add_argument("--init", nargs="*", default=[], metavar="NAME=VALUE",
                         help="initial state overrides, as hoop-offline --init")
+    parser.add_argument("--capture", choices=("on", "off"),
+                        help="hoop_control's capture strategy (docs/capture.md; default off)")
     parser.add_argument("--config", type=Path, help="ROS params file with overrides")
     parser.add_argument("--out", type=Path, help="run folder (default runs/<date>-<time>-<mode>)")
     parser.add_argument("--real-time-factor", type=float,
@@ -710,6 +726,10 @@ class Launch:
             invalid_messages_in_bag=run.skipped,
             estimator=control.estimator, estimation=estimation_errors(bag),
         )
+        summary["capture_strategy"] = control.config.capture is not None
+        summary["capture"] = capture_section(
+            run, None if sim.n_ticks is None else sim.n_ticks * sim.control_period,
+            gains.gamma_dot_d, gains.z_od)
         if run.arm is not None:
             summary["arm"] = arm_summary(run)
         (self.out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
@@ -720,6 +740,9 @@ class Launch:
         print(f"stop reason: {summary['stop_reason']}")
         for key in (*SUMMARY_KEYS, *keys):
             print(f"  {key:24s} {summary.get(key)}")
+        capture = summary["capture"]
+        print(f"capture (SPEC §8): {'captured' if capture['captured'] else 'not captured'}"
+              + "".join(f"; {why}" for why in capture["capture_failures"]))
         if "arm" in summary:
             arm = summary["arm"]
             print(f"arm ({arm['scenario']}): peak |tau|/limit {arm.get('peak_effort_ratio')}, "

@@ -47,6 +47,7 @@ from hoop_core.estimation.inverse_kinematics import ANGLE_INDICES, wrap_angle
 from hoop_core.integrate import Trajectory
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS
+from hoop_core.report.capture import capture_verdict
 from hoop_core.report.metrics import TAIL_ERRORS, estimation_rms, summarize
 from hoop_sim.sim_node import SimArm
 
@@ -231,6 +232,25 @@ def arm_summary(run: GraphRun) -> dict[str, object]:
     summary = run.arm.arm_section()
     summary["sim_saturated_steps"] = sim.number("arm_saturated_steps")
     return summary
+
+
+def capture_section(run: GraphRun, duration: float | None, gamma_dot_d: float, z_od: float
+                    ) -> dict[str, object]:
+    """The `capture` section of summary.json: SPEC §8's verdict on the run's true state
+    (`hoop_core.report.capture.capture_verdict`, as hoop-offline's; the contact series of
+    `GraphRun.read`) for the targets gamma_dot_d [rad/s], z_od [m], over the `duration`
+    [s] hoop_sim was to run (None, until stopped: the run's own length), with the cold
+    start of hoop_control's last diagnostics: `cold_start_ticks` held and
+    `law_start_time` [s] (NaN without a cold start). The trajectory's stop_reason must be
+    set (`summarize_run`)."""
+    t = run.trajectory.t
+    end = float(t[-1]) if t.size else 0.0
+    section = capture_verdict(run.trajectory, end if duration is None else duration, z_od,
+                              gamma_dot_d)
+    control = run.status.get("hoop_control", NodeStatus(0, ""))
+    section["cold_start_ticks"] = control.number("cold_start_ticks")
+    section["law_start_time"] = control.number("law_start_time")
+    return section
 
 
 def estimation_errors(bag: str | Path, tail: float = TAIL_ERRORS) -> dict[str, object]:

@@ -10,6 +10,8 @@
     gamma_dot_d: 0.0            # rad/s; 0 = the paper's 4 pi r_p / l_h
     z_od: 0.3                   # m
     input_timeout: 10.0         # s (wall), lockstep: wait for a missing input of a tick
+    capture: false              # true: the capture strategy (governor and contact guard, docs/capture.md)
+    cold_start: false           # true: no hand-over to the camera estimator; the pole held until the estimate is good (hoop-launch sets it for a launch state on the arm)
     hold_after: 0.2             # s: safe hold (pole still, hoop released) once the hoop estimate (camera) or, realtime, the pole state is stale this long
     # Start-up handshake: subscribe to the states only once the commands reach hoop_sim
     # and the recorder, and the estimate the recorder.

@@ -18,6 +18,11 @@ exposure + latency <= t_k); u_k = HoopController.step(k T, estimate + measured p
 state), u_k = 0 while there is no estimate yet (the first frame is late by the latency,
 and the camera's estimate waits for its rates: the second frame, or from tick 0 on the
 arm, handed the orbit's state), the safe hold once the inputs have gone stale.
+cold_start (hoop-launch sets it for a launch state on the arm): the camera estimator is
+handed nothing, and until its estimate is good the pole is held at its first pose (on
+the arm: its nominal posture), then the law starts (hoop_core.control.cold_start; the
+time is reported on /diagnostics: cold_start_ticks, law_start_time). capture: the
+capture strategy (ControllerConfig.capture, hoop_core.control.capture, docs/capture.md).
 
 Modes:
 - lockstep: message-driven. Tick k is computed as soon as its joint state and the hoop
@@ -96,6 +101,8 @@ from sensor_msgs.msg import JointState
 from hoop_control.arm_mode import ArmInputs
 from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
 from hoop_core.closed_loop import LoopTiming
+from hoop_core.control.capture import CaptureConfig
+from hoop_core.control.cold_start import ColdStartConfig
 from hoop_core.control.controller import (
     CONTROLLER_VARIANTS,
     ControllerConfig,
@@ -143,6 +150,13 @@ SPECS = (
     ParamSpec("input_timeout", Parameter.Type.DOUBLE,
               "lockstep: wall time to wait for a missing input of a started tick", "s",
               0.01, 3600.0),
+    ParamSpec("capture", Parameter.Type.BOOL,
+              "the capture strategy: reference governor and contact guard "
+              "(hoop_core.control.capture; false: the law alone)"),
+    ParamSpec("cold_start", Parameter.Type.BOOL,
+              "no hand-over to the camera estimator (plant talos_arm: otherwise the steady "
+              "orbit's hoop state); the pole held at its first pose until the estimate is "
+              "good (hoop_core.control.cold_start; false: u = 0 until the first estimate)"),
     ParamSpec("hold_after", Parameter.Type.DOUBLE,
               "safe hold (pole held still, hoop released) once the hoop estimate has been "
               "stale, or (realtime) no new pole state has come, for this long", "s",
@@ -165,6 +179,7 @@ class ControlSettings:
     latency: float
     hold_after: float
     arm: ArmSetup | None = None  # plant talos_arm
+    cold_start: ColdStartConfig | None = None
 
     @classmethod
     def from_params(cls, values: dict) -> ControlSettings:
@@ -186,6 +201,8 @@ class ControlSettings:
                                else arm.scenario.gamma_dot_d)
         gamma_dot_d = values["gamma_dot_d"] or default_gamma_dot_d
         config = ControllerConfig.preset(values["controller"], gamma_dot_d, values["z_od"])
+        if values["capture"]:
+            config = dataclasses.replace(config, capture=CaptureConfig())
         return cls(
             mode=values["mode"],
             model=HoopPoleModel(params, values["pole_dofs"]),
@@ -194,6 +211,7 @@ class ControlSettings:
             input_timeout=values["input_timeout"],
             estimator=values["estimator"], latency=values["vision_latency"],
             hold_after=values["hold_after"], arm=arm,
+            cold_start=ColdStartConfig() if values["cold_start"] else None,
         )
 
 
@@ -208,12 +226,14 @@ class ControlNode(GraphNode):
         self.arm = None if s.arm is None else ArmInputs(ArmModeController(s.arm))
         # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
         self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
-        # On the arm, hoop_sim starts on the steady orbit: the camera is handed its state.
-        self.estimator = make_estimator(s.estimator, self.model, s.control_period,
-                                        s.ticks_per_frame, s.latency,
-                                        None if s.arm is None else s.arm.orbit_prior())
+        # On the arm, hoop_sim starts on the steady orbit unless it starts from a launch
+        # state (cold_start): the camera is then handed the orbit's state.
+        self.estimator = make_estimator(
+            s.estimator, self.model, s.control_period, s.ticks_per_frame, s.latency,
+            None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior())
         self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
-                                self.estimator, s.control_period, s.hold_after)
+                                self.estimator, s.control_period, s.hold_after,
+                                cold_start=s.cold_start)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)
@@ -490,6 +510,9 @@ class ControlNode(GraphNode):
                           **{name: coords[name] for name in ("psi", "z_o", "phi")})
         values.update(self.estimator.values(), hold_ticks=self.tick.hold_ticks,
                       limited_ticks=self.tick.limited_ticks)
+        cold = self.tick.cold_start
+        if cold is not None:
+            values.update(cold_start_ticks=cold.ticks, law_start_time=cold.law_start)
         last = self.tick.last_out
         if last is not None:
             values.update(xi_norm=float(np.linalg.norm(last.xi)),

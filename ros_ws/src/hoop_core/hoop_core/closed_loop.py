@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hoop_core.control.cold_start import ColdStartConfig
 from hoop_core.control.controller import HoopController
 from hoop_core.control.degraded import DegradedReaction
 from hoop_core.control.tick import ControlTick, TickResult
@@ -95,6 +96,7 @@ def run_closed_loop(
     estimator: LoopEstimator | None = None,
     hold_after: float = math.inf,
     reaction: DegradedReaction | None = None,
+    cold_start: ColdStartConfig | None = None,
 ) -> Trajectory:
     """Run the loop for `duration` [s]; stops early with the reason if the plant leaves its
     domain or the controller its own. plant: a model (integrated at timing.plant_dt by
@@ -104,8 +106,9 @@ def run_closed_loop(
     record_contact is set. estimator: the hoop sensors and estimator (default
     TruthSampleEstimator); hold_after [s]: the safe hold begins once the estimate has been
     stale that long (`ControlTick`; default never); reaction: what the law does with a
-    degraded estimate (`ControlTick`; None: the full gains). `degraded` (the estimate's
-    flag) is recorded per tick."""
+    degraded estimate (`ControlTick`; None: the full gains); cold_start: hold the pole
+    until the estimate is good (`ControlTick`; None: u = 0 until the first estimate).
+    `degraded` (the estimate's flag) is recorded per tick."""
     timing = timing or LoopTiming()
     if not (math.isfinite(duration) and duration >= 0.0):
         raise ValueError(f"duration must be a non-negative number, got {duration}")
@@ -120,7 +123,8 @@ def run_closed_loop(
         estimator = TruthSampleEstimator(model, T, timing.ticks_per_frame)
     series = (*RECORDED, *step.diagnostics)
     rows: dict[str, list[np.ndarray]] = {name: [] for name in ("t", "q", "nu", "u", *series)}
-    tick = ControlTick(model, controller, estimator.estimator, T, hold_after, reaction)
+    tick = ControlTick(model, controller, estimator.estimator, T, hold_after, reaction,
+                       cold_start)
     reason = COMPLETED
     started = time.perf_counter()
     for k in range(n_ticks + 1):

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.capture import CaptureConfig
+from hoop_core.control.cold_start import ColdStartConfig
 from hoop_core.control.controller import (
     CONTROLLER_VARIANTS,
     ControllerConfig,
@@ -129,6 +130,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="camera: the controller ignores the estimate's degraded flag "
                              "(default: softened gains while degraded, "
                              "hoop_core.control.degraded)")
+    parser.add_argument("--cold-start", action="store_true",
+                        help="hold the pole at its start pose until the hoop estimate is good, "
+                             "then the law (hoop_core.control.cold_start; default: u = 0 until "
+                             "the first estimate); talos_arm: the camera estimator is then "
+                             "handed nothing (default: the start's hoop state)")
     parser.add_argument("--seed", type=int, default=0,
                         help="camera: noise, drop and occlusion seed")
     parser.add_argument("--out", type=Path, default=None,
@@ -218,7 +224,8 @@ def main(argv: list[str] | None = None) -> int:
                 else DegradedReaction(config.backstepping))
     run = run_closed_loop(plant, controller, q0, nu0, args.duration, timing,
                           progress=None if args.quiet else progress, estimator=estimator,
-                          reaction=reaction)
+                          reaction=reaction,
+                          cold_start=ColdStartConfig() if args.cold_start else None)
     wall = float(run.extra["wall_time"])
     summary = summarize(run, params, args.pole_dofs, config.backstepping.gamma_dot_d,
                         config.backstepping.z_od, realtime_factor=run.t[-1] / wall)

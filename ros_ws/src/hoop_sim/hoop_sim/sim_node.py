@@ -25,8 +25,12 @@ posture), with seeded Gaussian noise (wrist_wrench_force_noise, _moment_noise, _
 `world` is then the hoop model's: TALOS's base_link axes, the origin at the pole's centre
 of mass at the nominal posture (so poses compare with the ideal plant's); the markers
 add the arm. The arm scenario, grasp and pole mass (arm_scenario, grasp, pole_mass, shared
-with hoop_control) select the hoop and the start: the scenario's steady orbit
-(hoop_core.arm.feasibility.steady_orbit_state, computed at start-up: a few seconds).
+with hoop_control) select the hoop and the start: without initial_state the scenario's
+steady orbit (hoop_core.arm.feasibility.steady_orbit_state, computed at start-up: a few
+seconds); with it a launch state (SPEC §8): the scenario's initial state with the
+overrides, the pole at rest in its nominal pose and the arm at its nominal posture unless
+the overrides move the pole (`hoop_core.arm.offline.arm_start`, hoop-offline --plant
+talos_arm --init's own), put onto the arm by inverse kinematics (`coupled_state`).
 
 Clock modes (parameter `mode`):
 - lockstep: the plant advances one period only once the command stamped t_k has arrived,
@@ -99,7 +103,8 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from hoop_core.arm.arm_mode import ArmSetup
-from hoop_core.arm.plant import ArmTorquePlant, JointFriction
+from hoop_core.arm.offline import arm_start
+from hoop_core.arm.plant import ArmTorquePlant, JointFriction, coupled_state
 from hoop_core.contact_monitor import ON_CONTACT_LOSS, ContactMonitor
 from hoop_core.contact_world.plant import MujocoPlant
 from hoop_core.integrate import COMPLETED, METHODS, ButcherTableau, integration_method
@@ -123,7 +128,8 @@ PHYSICS_SPEC = ParamSpec("physics", Parameter.Type.STRING,
                          choices=PHYSICS)
 INITIAL_STATE_SPEC = ParamSpec(
     "initial_state", Parameter.Type.STRING,
-    "overrides NAME=VALUE (space separated) of the paper's initial state (SPEC section 4); "
+    "overrides NAME=VALUE (space separated) of the paper's initial state (SPEC section 4; "
+    "plant talos_arm: of the arm scenario's, a launch state; empty: its steady orbit); "
     "names: gamma psi z_o theta phi, the pole coordinates, gamma_dot psi_dot, <pole>_dot")
 PLANT_DT_SPEC = ParamSpec("plant_dt", Parameter.Type.DOUBLE,
                           "integration step of the plant (at most; at most control_period)",
@@ -195,9 +201,9 @@ class SimSettings:
 
     model: the hoop-pole model whose coordinates the run is read in (with plant
     talos_arm: the scenario's xy_rxry model, Table I's apparent pole, the pole state by
-    forward kinematics); q0, nu0: its initial state (None with plant talos_arm: the
-    scenario's steady orbit, computed by the node); arm: the arm plant's settings, None
-    for the ideal plant.
+    forward kinematics); q0, nu0: its initial state (with plant talos_arm: the launch
+    state of initial_state, `arm_start`; None without it: the scenario's steady orbit,
+    computed by the node); arm: the arm plant's settings, None for the ideal plant.
     """
 
     mode: str
@@ -232,10 +238,13 @@ class SimSettings:
                 f"{values['plant_dt']} s exceeds control_period ({T} s)"
             )
         arm = None
+        try:
+            overrides = parse_assignments(values["initial_state"].replace(",", " ").split())
+        except ValueError as exc:
+            raise INITIAL_STATE_SPEC.error(str(exc)) from None
         if setup is None:
             model = HoopPoleModel(Params.paper(), values["pole_dofs"])
             try:
-                overrides = parse_assignments(values["initial_state"].replace(",", " ").split())
                 q0, nu0 = initial_state(model, overrides)
             except ValueError as exc:
                 raise INITIAL_STATE_SPEC.error(str(exc)) from None
@@ -243,10 +252,12 @@ class SimSettings:
             if values["physics"] != "model":
                 raise PHYSICS_SPEC.error(f"{values['physics']}: plant talos_arm runs on the "
                                          f"rolling model")
-            if values["initial_state"].strip():
-                raise INITIAL_STATE_SPEC.error(
-                    "plant talos_arm starts on the arm scenario's steady orbit")
             model, q0, nu0 = HoopPoleModel(setup.scenario.params, "xy_rxry"), None, None
+            if overrides:  # a launch state; without: the steady orbit, computed by the node
+                try:
+                    q0, nu0 = arm_start(setup, overrides)
+                except ValueError as exc:
+                    raise INITIAL_STATE_SPEC.error(str(exc)) from None
             arm = SimArm(setup, JointFriction(values["joint_damping"],
                                               values["joint_coulomb_friction"]),
                          (values["wrist_wrench_force_noise"],
@@ -319,17 +330,22 @@ class SimNode(GraphNode):
         self.start_when_subscribed(self._start)
 
     def _start_arm_plant(self, arm: SimArm) -> tuple[ArmTorquePlant, PlantStep]:
-        """The arm plant (plant talos_arm) on its scenario's steady orbit."""
+        """The arm plant (plant talos_arm) at the launch state of initial_state, or on its
+        scenario's steady orbit (module docstring); ValueError if the arm cannot take it."""
         started = time.perf_counter()
-        setup = arm.setup
-        plant = ArmTorquePlant(setup.scenario.params, setup.make_arm(), self.settings.plant_dt,
+        setup, s = arm.setup, self.settings
+        plant = ArmTorquePlant(setup.scenario.params, setup.make_arm(), s.plant_dt,
                                arm.friction, arm.wrench_noise, arm.wrench_seed,
-                               self.settings.plant_method)
-        step = plant.reset(*setup.orbit_start(plant.arm))
+                               s.plant_method)
+        launch = s.q0 is not None
+        step = plant.reset(*(coupled_state(plant.arm, s.model, s.q0, s.nu0) if launch
+                             else setup.orbit_start(plant.arm)))
         self.get_logger().info(
             f"talos_arm: scenario {setup.scenario.name}, grasp {setup.grasp}, pole "
-            f"{setup.pole_mass} kg; steady orbit computed in "
-            f"{time.perf_counter() - started:.2f} s")
+            f"{setup.pole_mass} kg; "
+            + (f"launch state q_c {np.array2string(s.q0[:5], precision=4)}, gamma_dot, "
+               f"psi_dot {np.array2string(s.nu0[:2], precision=4)}" if launch else
+               f"steady orbit computed in {time.perf_counter() - started:.2f} s"))
         return plant, step
 
     # ---- ticking ----------------------------------------------------------------------------

@@ -33,6 +33,7 @@ from hoop_core.arm.feasibility import (
 from hoop_core.arm.plant import ArmLog, ArmPlant
 from hoop_core.arm.talos import TalosArm
 from hoop_core.closed_loop import run_closed_loop
+from hoop_core.control.cold_start import ColdStartConfig
 from hoop_core.control.controller import ControllerConfig, HoopController
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
@@ -191,8 +192,9 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     seed: the camera's settings and seed (the graph's `hoop_vision_emu` parameters);
     handover: the camera estimator starts from the start's hoop state
     (`camera_estimator.handover_prior`: the hoop was launched onto the orbit and watched
-    before t = 0; without it the arm is held at u = 0 until two frames are in, which
-    throws it off its orbit, docs/arm.md); shaping: the arm's torque layer
+    before t = 0; without it, the cold start: the pole held at its start pose until the
+    estimate is good, `hoop_core.control.cold_start`; u = 0 meanwhile would throw the arm
+    off, docs/arm.md); shaping: the arm's torque layer
     (`arm_mode.SHAPINGS`); plant_changes: the plant's parameter changes
     (`build_arm_loop`). late_command_rate > 0: the joint torques of a tick come late with
     that probability (seeded by late_seed) and the torque plant applies
@@ -219,7 +221,8 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     hoop = make_loop_estimator(estimator, controller.model, timing.control_period,
                                timing.ticks_per_frame, camera, seed, prior, true_poses)
     run = run_closed_loop(plant, controller, q0, nu0, duration, timing, progress,
-                          record_contact=False, estimator=hoop)
+                          record_contact=False, estimator=hoop,
+                          cold_start=None if handover else ColdStartConfig())
     shaping = plant.shaping
     return ArmLoopRun(run=run, log=plant.log(), arm=plant.arm, scenario=scenario,
                       saturated_steps=shaping.saturated_steps,

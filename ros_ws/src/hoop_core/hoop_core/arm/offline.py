@@ -93,6 +93,7 @@ def main_arm(args: argparse.Namespace) -> int:
                                       grasp=setup.grasp, pole_mass=setup.pole_mass,
                                       progress=None if args.quiet else progress,
                                       estimator=args.estimator, camera=camera, seed=args.seed,
+                                      handover=not args.cold_start,
                                       controller_config=config)
     except ValueError as error:  # e.g. a start the arm cannot take
         print(f"hoop-offline: error: {error}", file=sys.stderr)

@@ -12,7 +12,10 @@ measured pole state, the hoop's samples or frames: `hoop_core.estimation.estimat
    `hold_after` [s] (`enter_safe_hold` lets the caller begin it for other reasons, e.g.
    the node's pole states going silent in real time);
 3. the output: without an estimate yet, `hold_output` (u = 0); in the safe hold, the
-   pole held still (`SafeHold`); otherwise the law `HoopController.step(t_k, q, nu)` on
+   pole held still (`SafeHold`); with a cold start (`cold_start`), the pole held at its
+   first pose until the estimate is good (`hoop_core.control.cold_start`), then, from the
+   first good tick on, the law with the capture strategy's governor restarted;
+   otherwise the law `HoopController.step(t_k, q, nu)` on
    the estimate and the measured pole state. A law leaving its domain (or a singular
    matrix) ends the tick with `stop_reason` ("controller: ... at t = ... s") and no
    output: the caller stops commanding;
@@ -29,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoop_core.control.backstepping import HoopControlDomainError
+from hoop_core.control.cold_start import ColdStart, ColdStartConfig
 from hoop_core.control.controller import ControlOutput, HoopController
 from hoop_core.control.degraded import DegradedHold, DegradedReaction
 from hoop_core.control.safe_hold import SafeHold
@@ -73,12 +77,15 @@ class ControlTick:
     `model`; control_period T [s]; hold_after [s]: the longest stale estimate before the
     safe hold (inf: never); reaction: what the law does with a degraded estimate
     (`hoop_core.control.degraded`: its gains per tick; a degraded spell that lasts ends
-    the tick with "safe hold: ..."); None: the full gains whatever the estimate."""
+    the tick with "safe hold: ..."); None: the full gains whatever the estimate;
+    cold_start: hold the pole until the estimate is good (module docstring, 3.; None:
+    u = 0 while there is no estimate)."""
 
     def __init__(self, model: HoopPoleModel, controller: HoopController,
                  estimator: HoopEstimator, control_period: float,
                  hold_after: float = math.inf,
-                 reaction: DegradedReaction | None = None) -> None:
+                 reaction: DegradedReaction | None = None,
+                 cold_start: ColdStartConfig | None = None) -> None:
         if not (math.isfinite(control_period) and control_period > 0.0):
             raise ValueError(f"control_period must be positive, got {control_period}")
         if not hold_after > 0.0:
@@ -86,6 +93,8 @@ class ControlTick:
         self.model, self.controller, self.estimator = model, controller, estimator
         self.control_period, self.hold_after = control_period, hold_after
         self.reaction = reaction
+        self.cold_start = (None if cold_start is None else
+                           ColdStart(model, cold_start, controller.config.backstepping.z_od))
         self.safe_hold: SafeHold | None = None
         self.last_out: ControlOutput | None = None
         self.hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
@@ -124,6 +133,18 @@ class ControlTick:
                 and estimate.age > self.hold_after):
             began = f"hoop estimate stale for {estimate.age:.3f} s"
             self.enter_safe_hold(began, k, q_p)
+        cold = self.cold_start
+        if cold is not None and cold.holding and self.safe_hold is None:
+            if not cold.good(estimate):
+                self.last_out, state = cold.hold(t, q_p, qp_dot, estimate)
+                if state is not None:  # the next prediction's state
+                    self._state_est = state
+                q_est, nu_est = state or (self._nan_q, self._nan_nu)
+                return TickResult(self.last_out, estimate, q_est, nu_est,
+                                  safe_hold_began=began)
+            cold.end(t)
+            if self.controller.governor is not None:  # its references from the hoop now
+                self.controller.governor.reset()
         if estimate is None:
             self.hold_ticks += 1
             self.last_out = hold_output(self.model.m)
