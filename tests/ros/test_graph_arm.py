@@ -5,10 +5,14 @@ handed the orbit's hoop state at the start), and a short run with a pole too hea
 the unconstrained shaping (the QP shaping keeps the arm inside its limits, counted). The
 arm graph equals the offline arm loop (run_arm_closed_loop: the same torque plant and
 shaping, split over hoop_sim and hoop_control) bit for bit on truth samples, and follows
-it on the camera."""
+it on the camera. From a launch state (SPEC §8, `--init`, with the capture strategy,
+issue #14): 1 s runs, bit for bit on truth samples, and on the camera from a cold start
+(nothing handed over, the pole held until the estimate is good) as the offline loop;
+hoop-report shows the capture (verdict, figure)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,16 +20,35 @@ import pytest
 from hoop_graph.msg_conv import stamp_ns, wrench_array
 
 from hoop_bringup.bag.reader import bag_info, iter_messages
-from hoop_bringup.report import RunSource
+from hoop_bringup.report import RunSource, write_report
 from hoop_bringup.run_data import GraphRun
+from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
+from hoop_core.arm.offline import arm_start
+from hoop_core.control.capture import CaptureConfig
+from hoop_core.report.capture import capture_verdict
 from hoop_sim.markers import ARM_ID
 
 DURATION = 3.0
 SCENARIO = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
 N_TICKS = round(DURATION / SCENARIO.control_period) + 1
+# A launch state of SPEC §8's L (gamma_dot 1.127 gamma_dot_d), the pole at rest in its
+# nominal pose; the main job's (docs/capture.md)
+LAUNCH = {"psi": -0.018, "z_o": 0.29, "theta": 0.1, "phi": -0.037, "gamma_dot": 1.18,
+          "psi_dot": 0.41}
+LAUNCH_ARGS = ("--plant", "talos_arm", "--duration", "1", "--capture", "on", "--init",
+               *(f"{name}={value}" for name, value in LAUNCH.items()))
+LAUNCH_DURATION = 1.0
 pytestmark = pytest.mark.slow
+
+
+def launch_offline(**options):
+    """The offline arm loop from LAUNCH with the capture strategy, LAUNCH_DURATION."""
+    config = dataclasses.replace(SCENARIO.controller_config(), capture=CaptureConfig())
+    return run_arm_closed_loop(SCENARIO, LAUNCH_DURATION,
+                               start=arm_start(ArmSetup(SCENARIO), LAUNCH),
+                               controller_config=config, **options)
 
 
 @pytest.fixture(scope="module")
@@ -55,10 +78,30 @@ def camera_launch(tmp_path_factory, launch):
     return result
 
 
-def test_arm_graph_equals_the_offline_arm_loop_bit_for_bit(graph_run):
-    offline = run_arm_closed_loop(SCENARIO, DURATION)
+@pytest.fixture(scope="module")
+def launch_state_launch(tmp_path_factory, launch):
+    result = launch(tmp_path_factory.mktemp("arm_launch") / "run", *LAUNCH_ARGS,
+                    "--estimator", "truth_samples")
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result
+
+
+@pytest.mark.parametrize("start", ["orbit", "launch state"])
+def test_arm_graph_equals_the_offline_arm_loop_bit_for_bit(start, request):
+    """From the steady orbit (3 s) and from a launch state with the capture strategy
+    (1 s: hoop_sim's start is hoop-offline --init's, `arm_start`)."""
+    if start == "orbit":
+        graph_run = request.getfixturevalue("graph_run")
+        offline, n_ticks = run_arm_closed_loop(SCENARIO, DURATION), N_TICKS
+    else:
+        graph_run = read_run(request.getfixturevalue("launch_state_launch"))
+        offline = launch_offline()
+        n_ticks = round(LAUNCH_DURATION / SCENARIO.control_period) + 1
+        # the pole at rest in its nominal pose (forward kinematics of the IK's posture)
+        assert np.abs(offline.run.q[0, 5:]).max() < 1e-12
+        assert np.abs(offline.run.nu[0, 2:]).max() < 1e-12
     run, log = graph_run.trajectory, graph_run.arm.log
-    assert run.t.size == offline.run.t.size == N_TICKS
+    assert run.t.size == offline.run.t.size == n_ticks
     for name in ("t", "q", "nu", "u"):
         assert np.array_equal(getattr(run, name), getattr(offline.run, name)), name
     for name in ("q", "v", "tau", "wrist_wrench"):
@@ -203,3 +246,62 @@ def test_a_heavy_pole_is_held_inside_the_limits_by_the_qp_counted(tmp_path, laun
     peak = float(np.max(np.abs(offline.log.tau_command) / offline.arm.effort_limit))
     assert math.isclose(control.number("arm_peak_effort_ratio"), peak, rel_tol=1e-5)
     assert np.array_equal(run.trajectory.q, offline.run.q)
+
+
+def test_a_launch_state_run_gets_the_capture_verdict_and_the_report_shows_it(
+        launch_state_launch, tmp_path):
+    """summary.json's `capture` is SPEC §8's verdict on the graph's run, as hoop-offline's
+    on the offline loop (1 s: not captured, the tail bounds say why; the graph also has
+    the coupled plant's friction ratio); truth samples: no cold start to wait for.
+    hoop-report writes the capture figure and the verdict."""
+    summary = launch_state_launch.summary
+    offline = launch_offline()
+    verdict = capture_verdict(offline.run, LAUNCH_DURATION, SCENARIO.z_od,
+                              SCENARIO.gamma_dot_d)
+    capture = summary["capture"]
+    assert summary["capture_strategy"] is True and summary["stop_reason"] == "completed"
+    assert capture["captured"] is False and verdict["captured"] is False
+    for key in ("tail_z_o_err_max", "tail_gamma_dot_err_max", "tail_psi_abs_max",
+                "tail_phi_abs_max"):
+        assert capture[key] == pytest.approx(verdict[key], rel=1e-9), key
+    # the same force sampled on either side of each torque step: the graph's under the
+    # tick's torques (GraphRun.read), the offline plant's under the period's just ended
+    assert capture["contact_normal_min"] == pytest.approx(verdict["contact_normal_min"],
+                                                          abs=0.05)
+    assert [f for f in capture["capture_failures"] if not f.startswith("friction")] == \
+        verdict["capture_failures"]
+    assert 0.0 < capture["contact_friction_ratio_max"] < 0.5
+    assert capture["cold_start_ticks"] == 0 and capture["law_start_time"] == 0.0
+    data = write_report([RunSource.locate(launch_state_launch.out)], tmp_path / "report")
+    assert "capture.png" in data["figures"] and (tmp_path / "report" / "capture.png").is_file()
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "## Capture (SPEC §8)" in report and ": not captured: tail_z_o_err_max" in report
+
+
+def test_arm_from_a_launch_state_on_the_camera_cold_start_follows_the_offline_loop(
+        tmp_path, launch):
+    """The camera estimator handed nothing (hoop-launch sets cold_start for a launch
+    state on the arm): the pole is held at its nominal pose until the estimate is good,
+    then the law starts at the same tick as offline (run_arm_closed_loop, handover off,
+    the same seed), and the graph follows the offline loop inside every joint limit."""
+    result = launch(tmp_path / "run", *LAUNCH_ARGS)
+    assert result.returncode == 0, result.stdout + result.stderr
+    graph_run = read_run(result)
+    offline = launch_offline(estimator="camera", handover=False, seed=0)
+    run = graph_run.trajectory
+    assert offline.run.stop_reason == "completed" and run.t.size == offline.run.t.size
+    assert np.abs(run.q - offline.run.q).max() < 1e-6
+    assert np.abs(run.u - offline.run.u).max() < 1e-3 * np.abs(offline.run.u).max()
+    law = np.isfinite(offline.run.extra["xi"]).all(axis=1)
+    first = int(np.argmax(law))
+    assert first >= 6  # two frames at least: the second is due at 0.03 s
+    capture = result.summary["capture"]
+    assert capture["law_start_time"] == pytest.approx(offline.run.t[first], abs=1e-12)
+    assert capture["cold_start_ticks"] == first
+    assert np.abs(run.q[:first + 1, 5:7]).max() < 1e-3  # held: x, y [m]
+    assert np.abs(run.q[:first + 1, 7:]).max() < 5e-3  # alpha1, alpha2 [rad]
+    arm = result.summary["arm"]
+    assert arm["peak_velocity_ratio"] < 1.0 and arm["peak_effort_ratio"] <= 1.0 + 1e-9
+    control = graph_run.status["hoop_control"]
+    assert control.number("hold_ticks") == 0  # never u = 0
+    assert result.summary["estimator"] == "camera"

@@ -12,7 +12,13 @@ the rate) and, for a run on TALOS's arm (plant talos_arm), the arm's figures
 (hoop_bringup.run_data.arm_summary: per joint the peak torque and speed as fractions of
 the limits, the margins to the position limits, the saturated periods; the
 manipulability range; the saturation counts) and the figure arm_joints.png (their
-envelopes over the run, hoop_core.arm.figures).
+envelopes over the run, hoop_core.arm.figures). Every run also gets SPEC §8's capture
+verdict (hoop_bringup.run_data.capture_section: captured or what failed, the figures it
+was judged on, the law's start after a cold start), in report.md's table and its
+closing lines, and the figure capture.png of its transient against the bounds
+(hoop_core.report.capture_figure: on the arm the joints' velocity and effort ratios
+against 1, z_o, gamma_dot, psi and phi against the tail bounds, the contact's normal force
+and friction ratio against SPEC §8's).
 --render-3d: also a 3D picture of the run from /hoop/markers (hoop_bringup.render).
 
 A run is a run folder of hoop-launch (its bag/ and params.yaml) or a bag (directory or
@@ -44,8 +50,15 @@ from hoop_bringup.launch import (
     read_params_file,
 )
 from hoop_bringup.render import render_3d
-from hoop_bringup.run_data import GraphRun, arm_summary, estimation_errors, summarize_run
+from hoop_bringup.run_data import (
+    GraphRun,
+    arm_summary,
+    capture_section,
+    estimation_errors,
+    summarize_run,
+)
 from hoop_core.arm.figures import plot_arm_joints
+from hoop_core.report.capture_figure import plot_capture
 from hoop_core.report.figures import write_figures
 from hoop_core.report.metrics import jsonable
 
@@ -122,6 +135,9 @@ def run_report(source: RunSource) -> tuple[dict[str, Any], GraphRun]:
         "contact_margin": margin,
         "estimation": estimation_errors(source.bag),
         "arm": None if run.arm is None else arm_summary(run),
+        "capture": capture_section(run, None if sim.n_ticks is None
+                                   else sim.n_ticks * sim.control_period,
+                                   gains.gamma_dot_d, gains.z_od),
     }
     return report, run
 
@@ -140,7 +156,7 @@ def _cell(value: object) -> str:
 def _rows(report: dict[str, Any]) -> dict[str, object]:
     """The report flattened to `section / key` rows."""
     rows: dict[str, object] = {}
-    for section in ("convergence", "contact_margin", "estimation"):
+    for section in ("convergence", "contact_margin", "estimation", "capture"):
         for key, value in report[section].items():
             rows[f"{section} / {key}"] = value
     if report["arm"] is not None:
@@ -165,18 +181,28 @@ def markdown(reports: Sequence[dict[str, Any]]) -> str:
         lines.append(f"| {meta} | " + " | ".join(_cell(r[meta]) for r in reports) + " |")
     for key in keys:
         lines.append(f"| {key} | " + " | ".join(_cell(t.get(key)) for t in tables) + " |")
+    lines += ["", "## Capture (SPEC §8)", ""]
+    for r in reports:
+        capture = r["capture"]
+        start = capture.get("law_start_time")
+        cold = ("" if start is None or math.isnan(start)
+                else f" (cold start: the law from t = {start:.3f} s)")
+        outcome = ("captured" if capture["captured"] else
+                   "not captured: " + "; ".join(capture["capture_failures"]))
+        lines.append(f"- {r['label']}: {outcome}{cold}")
     return "\n".join(lines) + "\n"
 
 
 def write_report(sources: Sequence[RunSource], out: Path) -> dict[str, Any]:
     """Figures, report.json and report.md of the runs into out; returns report.json's data."""
     out.mkdir(parents=True, exist_ok=True)
-    reports, runs, arm_runs = [], [], []
+    reports, runs, arm_runs, graph_runs = [], [], [], []
     for source in sources:
         report, run = run_report(source)
         reports.append(report)
         runs.append((source.label, run.trajectory))
         arm_runs.append((source.label, run.arm))
+        graph_runs.append(run)
     sim, control = sources[0].settings[SIM], sources[0].settings[CONTROL]
     gains = control.config.backstepping
     figures = write_figures(runs, sim.model.params, sim.model.pole_dofs, gains.gamma_dot_d,
@@ -186,6 +212,12 @@ def write_report(sources: Sequence[RunSource], out: Path) -> dict[str, Any]:
             name = "arm_joints.png" if i == 0 else f"arm_joints_{i + 1}.png"
             figures.append(plot_arm_joints(arm_run, out / name,
                                            f"{label}: the arm ({arm_run.saturation})"))
+    for i, (report, run) in enumerate(zip(reports, graph_runs, strict=True)):
+        if run.trajectory.t.size:
+            name = "capture.png" if i == 0 else f"capture_{i + 1}.png"
+            figures.append(plot_capture(
+                run.trajectory, out / name, gains.gamma_dot_d, gains.z_od, report["capture"],
+                run.arm, report["capture"]["law_start_time"], title=report["label"]))
     data = {"runs": reports, "figures": [p.name for p in figures]}
     (out / "report.json").write_text(json.dumps(jsonable(data), indent=2) + "\n")
     (out / "report.md").write_text(markdown(reports))

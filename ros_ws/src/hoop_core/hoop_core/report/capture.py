@@ -48,7 +48,8 @@ class CaptureCriteria:
                 raise ValueError(f"capture criterion {name} must be positive, got {value}")
 
 
-def _series(run: Trajectory, names: tuple[str, ...]) -> np.ndarray | None:
+def run_series(run: Trajectory, names: tuple[str, ...]) -> np.ndarray | None:
+    """The first of the run's extra series `names` with a finite value, None if none."""
     for name in names:
         values = run.extra.get(name)
         if values is not None and np.isfinite(np.asarray(values, dtype=float)).any():
@@ -83,8 +84,8 @@ def capture_verdict(run: Trajectory, duration: float, z_od: float, gamma_dot_d: 
         figures[name] = peak
         if not peak <= bound:  # NaN fails too
             failures.append(f"{name} {peak:.3g} > {bound:g}")
-    normal = _series(run, NORMAL_SERIES)
-    friction = _series(run, FRICTION_SERIES)
+    normal = run_series(run, NORMAL_SERIES)
+    friction = run_series(run, FRICTION_SERIES)
     figures["contact_normal_min"] = math.nan if normal is None else float(np.nanmin(normal))
     figures["contact_friction_ratio_max"] = (math.nan if friction is None
                                              else float(np.nanmax(friction)))
