@@ -197,3 +197,24 @@ def test_the_arm_captures_on_the_camera_from_a_cold_start_offline():
     assert np.abs(run.q[held, 5:7]).max() < 1e-3 and np.abs(run.q[held, 7:]).max() < 5e-3
     usage = arm_run.usage()
     assert usage.peak_velocity_ratio < 1.0 and usage.peak_effort_ratio <= 1.0 + 1e-9
+
+
+def test_hoop_offline_cold_start_holds_the_pole_where_the_default_commands_zero(tmp_path):
+    """hoop-offline --cold-start on the ideal pole (camera, the paper's start): the ticks
+    before the first good estimate hold the pole (u: the PD's gravity and coupling terms,
+    not 0), then the law; without it those ticks command u = 0."""
+    from hoop_core.offline import main
+    from hoop_core.timeseries import load_timeseries
+
+    runs = {}
+    for name, extra in (("cold", ["--cold-start"]), ("zero", [])):
+        out = tmp_path / name
+        assert main(["--estimator", "camera", "--duration", "0.1", "--quiet", "--no-figures",
+                     "--out", str(out), *extra]) == 0
+        runs[name], _ = load_timeseries(out / "timeseries.npz")
+    cold, zero = runs["cold"], runs["zero"]
+    waited = ~np.isfinite(zero.extra["xi"]).all(axis=1)
+    held = ~np.isfinite(cold.extra["xi"]).all(axis=1)
+    assert waited[:6].all() and (zero.u[waited] == 0.0).all()
+    assert held[:6].all() and (np.abs(cold.u[held]).max(axis=1) > 0.0).all()
+    assert not held[-1] and not waited[-1]
