@@ -132,3 +132,5 @@ def test_arm_plant_from_a_launch_state_with_the_capture_strategy(tmp_path):
     assert settings["hoop_control"].config.capture is None
     with pytest.raises(launch.LaunchError, match="parameter 'initial_state'"):
         settings_for(init=["height=0.1"])
+    with pytest.raises(launch.LaunchError, match="parameter 'initial_state'.*upper end"):
+        settings_for(init=["z_o=0.5"])

@@ -258,6 +258,9 @@ class SimSettings:
                     q0, nu0 = arm_start(setup, overrides)
                 except ValueError as exc:
                     raise INITIAL_STATE_SPEC.error(str(exc)) from None
+                violation = model.domain_violation(q0)
+                if violation is not None:
+                    raise INITIAL_STATE_SPEC.error(f"outside the model's domain: {violation}")
             arm = SimArm(setup, JointFriction(values["joint_damping"],
                                               values["joint_coulomb_friction"]),
                          (values["wrist_wrench_force_noise"],
