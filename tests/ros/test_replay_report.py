@@ -79,14 +79,18 @@ def _by_stamp(messages: list[JointState]) -> dict[int, JointState]:
 
 
 def test_report_figures_and_outputs(reported):
-    for name in (*FIGURES, "run_3d.png"):
+    for name in (*FIGURES, "capture.png", "run_3d.png"):
         assert (reported / "one" / name).stat().st_size > 10_000, name
     data = json.loads((reported / "one" / "report.json").read_text())
-    assert data["figures"] == list(FIGURES)
+    assert data["figures"] == [*FIGURES, "capture.png"]  # SPEC §8's transient
     table = (reported / "one" / "report.md").read_text()
     assert "| metric | run |" in table and "| estimation / psi_rms |" in table
+    # the paper's start in 3 s is not captured (the verdict says why)
+    assert "| capture / captured | False |" in table
+    assert "## Capture (SPEC §8)\n\n- run: not captured: tail_z_o_err_max" in table
     two = json.loads((reported / "two" / "report.json").read_text())
     assert [r["label"] for r in two["runs"]] == ["run", "run (compare)"]
+    assert two["figures"][-2:] == ["capture.png", "capture_2.png"]
     assert "| metric | run | run (compare) |" in (reported / "two" / "report.md").read_text()
     assert two["runs"][0]["convergence"] == two["runs"][1]["convergence"]
 
