@@ -15,7 +15,8 @@ manipulability range; the saturation counts) and the figure arm_joints.png (thei
 envelopes over the run, hoop_core.arm.figures). Every run also gets SPEC §8's capture
 verdict (hoop_bringup.run_data.capture_section: captured or what failed, the figures it
 was judged on, the law's start after a cold start), in report.md's table and its
-closing lines, and the figure capture.png of its transient against the bounds
+closing lines, and the figure capture.png of its transient against the bounds (and
+capture_transient.png: its first 3 s, for a longer run)
 (hoop_core.report.capture_figure: on the arm the joints' velocity and effort ratios
 against 1, z_o, gamma_dot, psi and phi against the tail bounds, the contact's normal force
 and friction ratio against SPEC §8's).
@@ -65,6 +66,7 @@ from hoop_core.report.metrics import jsonable
 PROG = "hoop-report"
 EXIT_OK, EXIT_ERROR = 0, 2
 PARAMS_FILE = "params.yaml"
+TRANSIENT_S = 3.0  # capture_transient.png: the run's first seconds
 CONVERGENCE_KEYS = ("duration", "stop_reason", "gamma_dot_err_max", "z_o_err_max",
                     "psi_abs_max", "phi_abs_max", "pole_xy_abs_max", "pole_alpha_abs_max",
                     "pole_drift_rate", "pole_amplitude_growth", "u_abs_max")
@@ -213,11 +215,16 @@ def write_report(sources: Sequence[RunSource], out: Path) -> dict[str, Any]:
             figures.append(plot_arm_joints(arm_run, out / name,
                                            f"{label}: the arm ({arm_run.saturation})"))
     for i, (report, run) in enumerate(zip(reports, graph_runs, strict=True)):
-        if run.trajectory.t.size:
-            name = "capture.png" if i == 0 else f"capture_{i + 1}.png"
+        if not run.trajectory.t.size:
+            continue
+        for base, until in (("capture", None), ("capture_transient", TRANSIENT_S)):
+            if until is not None and run.trajectory.t[-1] <= until:
+                continue  # the whole run is the transient
+            name = f"{base}.png" if i == 0 else f"{base}_{i + 1}.png"
             figures.append(plot_capture(
                 run.trajectory, out / name, gains.gamma_dot_d, gains.z_od, report["capture"],
-                run.arm, report["capture"]["law_start_time"], title=report["label"]))
+                run.arm, report["capture"]["law_start_time"], title=report["label"],
+                until=until))
     data = {"runs": reports, "figures": [p.name for p in figures]}
     (out / "report.json").write_text(json.dumps(jsonable(data), indent=2) + "\n")
     (out / "report.md").write_text(markdown(reports))

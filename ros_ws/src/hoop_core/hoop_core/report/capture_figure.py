@@ -10,7 +10,8 @@ contact's normal force against its least 0.5 N and the friction ratio |F_t| / F_
 its largest 0.5 (the run's `contact_normal` / `contact_friction_ratio` series, where it has
 them). The tail window the tail bounds apply to (the last 5 s) is shaded, the law's start
 after a cold start (`hoop_core.control.cold_start`) is a vertical line, and the title
-says the verdict.
+says the verdict. `until` draws the first seconds only (the transient, at the control
+rate).
 """
 
 from __future__ import annotations
@@ -42,17 +43,30 @@ def _bound(ax: plt.Axes, value: float, label: str) -> None:
     ax.axhline(value, color="r", lw=1.0, ls="--", label=label)
 
 
+def first_rows(run: Trajectory, until: float) -> Trajectory:
+    """The rows of `run` up to `until` [s] (its per-row extra series with them)."""
+    keep = run.t <= until + 1e-9
+    n = run.t.size
+    extra = {k: np.asarray(v)[keep] for k, v in run.extra.items() if np.ndim(v) and len(v) == n}
+    return Trajectory(t=run.t[keep], q=run.q[keep], nu=run.nu[keep], u=run.u[keep],
+                      stop_reason=run.stop_reason, extra=extra)
+
+
 def plot_capture(run: Trajectory, path: Path, gamma_dot_d: float, z_od: float,
                  verdict: dict[str, object], arm_run: ArmLoopRun | None = None,
                  law_start: float = math.nan, criteria: CaptureCriteria | None = None,
-                 title: str | None = None) -> Path:
+                 title: str | None = None, until: float | None = None) -> Path:
     """The capture figure (module docstring) of `run` (SPEC §1 order, the true state) with
     the targets gamma_dot_d [rad/s] and z_od [m], the run's `verdict`
     (`capture_verdict`'s dict), its arm (`ArmLoopRun`, None for the ideal pole) and the
-    law's start [s] (NaN: no cold start) into the PNG `path`; returns it. ValueError for a
-    run without rows."""
+    law's start [s] (NaN: no cold start) into the PNG `path`; until [s]: only the run's
+    first seconds (the transient; None: the whole run); returns the path. ValueError for
+    a run without rows."""
     if run.t.size == 0:
         raise ValueError("the run has no rows: no capture figure")
+    end = float(run.t[-1])
+    if until is not None:
+        run = first_rows(run, until)
     c = criteria or CaptureCriteria()
     t = run.t
     arm_rows = 2 if arm_run is not None else 0
@@ -62,10 +76,13 @@ def plot_capture(run: Trajectory, path: Path, gamma_dot_d: float, z_od: float,
         arm, log = arm_run.arm, arm_run.log
         # the peaks over windows of 1 % of the run, at most ENVELOPE (the arm's figure's)
         width = min(ENVELOPE, 0.01 * float(t[-1] - t[0]))
+        shown = log.t <= t[-1] + 1e-9
+        periods = shown[:log.tau.shape[0]]
         for ax, values, times, label in (
-                (axes[0], np.abs(log.v) / arm.velocity_limit, log.t, "|qdot| / limit"),
-                (axes[1], np.abs(log.tau) / arm.effort_limit, log.t[:log.tau.shape[0]],
-                 "|tau| / limit")):
+                (axes[0], np.abs(log.v[shown]) / arm.velocity_limit, log.t[shown],
+                 "|qdot| / limit"),
+                (axes[1], np.abs(log.tau[periods]) / arm.effort_limit,
+                 log.t[:log.tau.shape[0]][periods], "|tau| / limit")):
             if times.size and width > 0.0:
                 times, values = envelope(times, values, width)
             for j, name in enumerate(arm.joint_names):
@@ -101,16 +118,17 @@ def plot_capture(run: Trajectory, path: Path, gamma_dot_d: float, z_od: float,
             ax.plot(t, values, lw=0.8)
         _bound(ax, bound, label)
         ax.set_ylabel(ylabel)
-    tail_start = t[-1] - c.tail
+    tail_start = end - c.tail
     for ax in axes:
-        if tail_start > t[0]:
+        if t[0] < tail_start < t[-1]:
             ax.axvspan(tail_start, t[-1], color="0.85", alpha=0.5, lw=0)
         if math.isfinite(law_start):
             ax.axvline(law_start, color="m", lw=1.0, ls=":")
         ax.grid(True, alpha=0.3)
     for ax in (ax_z, ax_g, ax_a, ax_n, ax_f):
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    axes[-1].set_xlabel("t [s] (grey: the last 5 s, where the tail bounds apply"
+    axes[-1].set_xlabel(("t [s]" if until is None else f"t [s], the first {until:g} s")
+                        + " (grey: the last 5 s, where the tail bounds apply"
                         + ("; dotted: the law starts after the cold start)"
                            if math.isfinite(law_start) else ")"))
     failures = verdict.get("capture_failures") or []
