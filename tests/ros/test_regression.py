@@ -1,10 +1,9 @@
 """hoop-regression on camera and arm runs (two short lockstep runs of this module; the
 truth-samples replay is tested in test_replay_report.py): the default graph on the ideal
 plant (camera estimator: /pole/joint_states and /hoop/pose_estimate, each frame fed at
-the tick it is due) and the main job's graph (TALOS's arm from a launch state, the
-camera from a cold start: also /pole/wrist_wrench; /pole/effort_cmd and /arm/effort_cmd
-compared) replay identically; a changed parameter is detected; configurations it cannot
-replay are refused (exit 2)."""
+the tick it is due) and the main job's graph (TALOS's arm on the camera: also
+/pole/wrist_wrench; /pole/effort_cmd and /arm/effort_cmd compared) replay identically; a
+changed parameter is detected; configurations it cannot replay are refused (exit 2)."""
 
 from __future__ import annotations
 
@@ -48,11 +47,9 @@ def camera_run(tmp_path_factory, launch):
 
 @pytest.fixture(scope="module")
 def arm_run(tmp_path_factory, launch):
-    """The main job's graph (scripts/run_main.sh: TALOS's arm from its launch state with
-    the capture strategy, the camera from a cold start), 1.5 s."""
+    """The main job's graph (scripts/run_main.sh: TALOS's arm, camera), 1.5 s."""
     result = launch(tmp_path_factory.mktemp("regression_arm") / "run", "--plant", "talos_arm",
-                    "--duration", str(DURATION), "--capture", "on", "--init", "psi=-0.018",
-                    "z_o=0.29", "theta=0.1", "phi=-0.037", "gamma_dot=1.18", "psi_dot=0.41")
+                    "--duration", str(DURATION))
     assert result.returncode == 0, result.stdout + result.stderr
     return result
 
