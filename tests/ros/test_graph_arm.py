@@ -6,8 +6,9 @@ the unconstrained shaping (the QP shaping keeps the arm inside its limits, count
 arm graph equals the offline arm loop (run_arm_closed_loop: the same torque plant and
 shaping, split over hoop_sim and hoop_control) bit for bit on truth samples, and follows
 it on the camera. From a launch state (SPEC §8, `--init`, with the capture strategy,
-issue #14): 1 s runs, equal to the offline loop on truth samples (to the last bits the
-arm's QP leaves to memory alignment, QP_SPREAD), and on the camera from a cold start
+issue #14): 1 s runs, equal to the offline loop bit for bit on truth samples (the torque
+QP active on most ticks: ProxQP's portable build, `hoop_core.proxqp`, gives the same bits in
+every process), and on the camera from a cold start
 (nothing handed over, the pole held until the estimate is good) as the offline loop;
 hoop-report shows the capture (verdict, figure)."""
 
@@ -87,21 +88,11 @@ def launch_state_launch(tmp_path_factory, launch):
     return result
 
 
-# From a launch state the arm's torque QP is active (about 130 of 200 ticks), and ProxQP's
-# results depend in their last bits on where numpy put the inputs in memory (measured: the
-# same QP with its inputs at other alignments). Two runs of the offline loop in two
-# processes then differ from tick 77 on, by up to 3.5e-12 in q and 1.3e-8 N in u over this
-# 1 s (2 of 4 runs); the graph (two more processes) equals the offline loop to that spread,
-# with a margin of about 300 (bit for bit when the allocations line up). On the orbit no QP
-# bound is active: bit for bit.
-QP_SPREAD = {"q": 1e-9, "nu": 1e-7, "u": 1e-6, "v": 1e-7, "tau": 1e-6, "wrist_wrench": 1e-6}
-
-
 @pytest.mark.parametrize("start", ["orbit", "launch state"])
 def test_arm_graph_equals_the_offline_arm_loop(start, request):
-    """From the steady orbit (3 s, bit for bit) and from a launch state with the capture
-    strategy (1 s: hoop_sim's start is hoop-offline --init's, `arm_start`; to the
-    offline loop's own spread, QP_SPREAD)."""
+    """Bit for bit from the steady orbit (3 s) and from a launch state with the capture
+    strategy (1 s: hoop_sim's start is hoop-offline --init's, `arm_start`; the torque QP's
+    bounds active on most ticks)."""
     if start == "orbit":
         graph_run = request.getfixturevalue("graph_run")
         offline, n_ticks = run_arm_closed_loop(SCENARIO, DURATION), N_TICKS
@@ -112,13 +103,10 @@ def test_arm_graph_equals_the_offline_arm_loop(start, request):
         # the pole at rest in its nominal pose (forward kinematics of the IK's posture)
         assert np.abs(offline.run.q[0, 5:]).max() < 1e-12
         assert np.abs(offline.run.nu[0, 2:]).max() < 1e-12
+        assert sum(offline.bound_steps.values()) > 50  # the QP at its bounds: not trivial
 
     def same(graph: np.ndarray, reference: np.ndarray, name: str) -> None:
-        if start == "orbit":
-            assert np.array_equal(graph, reference), name
-        else:
-            np.testing.assert_allclose(graph, reference, rtol=0, atol=QP_SPREAD[name],
-                                       err_msg=name)
+        assert np.array_equal(graph, reference), name
 
     run, log = graph_run.trajectory, graph_run.arm.log
     assert run.t.size == offline.run.t.size == n_ticks
@@ -285,7 +273,7 @@ def test_a_launch_state_run_gets_the_capture_verdict_and_the_report_shows_it(
     assert capture["captured"] is False and verdict["captured"] is False
     for key in ("tail_z_o_err_max", "tail_gamma_dot_err_max", "tail_psi_abs_max",
                 "tail_phi_abs_max"):
-        assert capture[key] == pytest.approx(verdict[key], rel=1e-6), key  # QP_SPREAD
+        assert capture[key] == verdict[key], key
     # the same force sampled on either side of each torque step: the graph's under the
     # tick's torques (GraphRun.read), the offline plant's under the period's just ended
     assert capture["contact_normal_min"] == pytest.approx(verdict["contact_normal_min"],
