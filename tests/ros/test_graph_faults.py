@@ -223,10 +223,6 @@ def test_killed_node_ends_the_run_naming_it(tmp_path, start_launch, child_pid,
     assert counts[POLE_JOINT_STATES] > 10
 
 
-@pytest.mark.skip(reason="issue #16 (open): in real time the stale-estimate safe hold "
-                  "sometimes begins at 0.25-0.7 s, before the camera is stopped (the first "
-                  "frames late under SCHED_FIFO scheduling), seen in 2 of the last 3 runs; "
-                  "the test asserts a hold after the stop and would fail on such a run")
 def test_vision_silent_in_realtime_goes_to_safe_hold(tmp_path, start_launch, child_pid,
                                                      wait_running):
     """The camera stops (SIGSTOP of hoop_vision_emu) in a real-time run: the estimate goes

@@ -42,8 +42,8 @@ a grace period each); the summary is written in every case. Exit 2: bad options 
 parameters.
 
 Real-time scheduling (realtime mode; hoop_bringup.scheduling): hoop_sim, hoop_control and
-hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim pinned to the last core, the
-other two to the one before; the recorder time-shared (niced); where the OS refuses, a
+hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim and hoop_vision_emu pinned to
+the last core, hoop_control to the one before; the recorder time-shared (niced); where the OS refuses, a
 warning names the node and it runs with normal scheduling. `--no-rt`: no SCHED_FIFO;
 `--no-pin`: no pinning. What each node asked for is written to <run>/graph.json
 (`scheduling`).

@@ -3,13 +3,18 @@ computer does (issue #16).
 
 In realtime mode the plant, the controller and the camera are the loop: they run at
 SCHED_FIFO (hoop_sim 80 above hoop_control 70 above hoop_vision_emu 60, all above every
-time-shared process), hoop_sim pinned to the last core, the controller and the camera to
-the one before (`rt_cores`), so that nothing of lower priority delays a tick; the
-recorder stays time-shared (SCHED_OTHER, niced) on any core. Two cores, not one: a tick
-costs hoop_sim and hoop_control about 2-3 ms each on this machine (docs/ros_graph.md),
-together more than the 5 ms period. The camera is in the loop too: time-shared on a
-loaded machine its frames came later than their latency, and the controller, which waits
-for its first estimate, never started (docs/ros_graph.md, "Real time"). Every SCHED_FIFO
+time-shared process), hoop_sim and the camera pinned to the last core, the controller
+alone on the one before (`rt_cores`), so that nothing of lower priority delays a tick;
+the recorder stays time-shared (SCHED_OTHER, niced) on any core. Two cores, not one: a
+tick costs hoop_sim about 2 ms and hoop_control 3-4 ms of CPU on this machine
+(docs/ros_graph.md), together more than the 5 ms period. The camera is in the loop too:
+time-shared on a loaded machine its frames came later than their latency, and the
+controller, which waits for its first estimate, never started. It shares the plant's
+core, not the controller's: below the controller on its core (3-4 ms of every 5 ms
+period, with the camera's PnP 3-5 ms per 20 ms frame) it was starved, its frames came
+more than the estimator's history late and were discarded, and the estimate went stale
+into the safe hold with the camera running (docs/ros_graph.md, "Real time"); the plant's
+core has room (about 2 ms per period). Every SCHED_FIFO
 node blocks between ticks (hoop_sim on its wall-clock timer, the others on /clock or
 their inputs, in rcl_wait), so it uses its core only for the tick's work; Linux's
 real-time throttling (sched_rt_runtime_us, 95 % by default) bounds what a runaway one
@@ -30,7 +35,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60}  # SCHED_FIFO
-RT_CORES = {"hoop_sim": -1, "hoop_control": -2, "hoop_vision_emu": -2}  # of our cores
+RT_CORES = {"hoop_sim": -1, "hoop_control": -2, "hoop_vision_emu": -1}  # of our cores
 
 
 def rt_cores() -> dict[str, int]:

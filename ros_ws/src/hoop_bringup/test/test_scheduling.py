@@ -25,8 +25,9 @@ def test_plan_by_mode_and_options(two_cores: None) -> None:
     sim = scheduling.plan("hoop_sim", 0, realtime=True)
     assert sim == Scheduling(80, frozenset({1}))
     assert scheduling.plan("hoop_control", 0, realtime=True) == Scheduling(70, frozenset({0}))
+    # The camera on the plant's core, below it: the controller's core is full.
     assert scheduling.plan("hoop_vision_emu", 0, realtime=True) == Scheduling(
-        60, frozenset({0}))
+        60, frozenset({1}))
     assert scheduling.plan("hoop_recorder", 10, realtime=True) == Scheduling(nice=10)
     assert scheduling.plan("hoop_sim", 0, True, rt=False) == Scheduling(0, frozenset({1}))
     assert scheduling.plan("hoop_sim", 0, True, pin=False) == Scheduling(80, None)

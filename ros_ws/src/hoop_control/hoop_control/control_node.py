@@ -23,12 +23,19 @@ Modes:
 - lockstep: message-driven. Tick k is computed as soon as its joint state and the hoop
   inputs due by then have arrived, in tick order; an input missing for
   input_timeout (wall) ends the node with exit code 1, naming the topic.
-- realtime: a timer of period control_period on the node's clock computes from the
-  latest state (each state at most once). With use_sim_time (the default) that clock is
-  /clock, which hoop_sim paces to the wall clock and publishes after each tick's states:
-  the timer fires once per tick, just after the states (so it follows real_time_factor
-  without knowing it); the first state is answered on arrival. Timer periods without a
-  new state, skipped states and missing hoop inputs are counted.
+- realtime: tick k is computed as soon as its inputs from hoop_sim are in (the joint
+  state; on the arm the F/T reading, which hoop_sim publishes first; with truth_samples
+  the hoop sample of a vision tick), without waiting for the rest of hoop_sim's tick
+  (poses, markers, /clock) nor for the camera's frames (another process: a frame that
+  comes after its tick is fused at the next one, by the delayed-measurement filter;
+  only the first estimate is waited for). A timer of period control_period on the
+  node's clock is the watchdog: with use_sim_time (the default) that clock is /clock,
+  which hoop_sim paces to the wall clock and publishes last in each tick, so the timer
+  fires once per tick (following real_time_factor without knowing it); a state its
+  inputs never completed is computed then with what is there (the latest F/T
+  reading), and timer periods without a new state are counted (and end in the safe
+  hold after hold_after). Each state is computed at most once; skipped states and
+  missing hoop inputs are counted.
 
 Arm mode (`plant: talos_arm`, with arm_scenario, grasp and pole_mass as hoop_sim's):
 /pole/joint_states carries TALOS's 7 arm joints; the pole state for the controller and the
@@ -37,11 +44,11 @@ controller runs on the scenario's xy_rxry model (Table I's apparent pole, the sc
 hoop; gamma_dot_d 0 = the scenario's, z_od must be the scenario's); its u and the tick's
 /pole/wrist_wrench (a further lockstep input) go through the inertia shaping
 (hoop_control.arm_mode, hoop_core.arm.arm_mode.ArmModeController) into joint torques
-published on /arm/effort_cmd (stamped t_k, after /pole/effort_cmd, which is then the record
-of u). Torque saturation, measured joints beyond their limits (or in the shaping's limit
-zone) and singular postures are counted on /diagnostics (`arm_...`; level WARN once any
-happened; the first of each kind is logged); a singular shaping task stops the node as
-the control law's domain does.
+published on /arm/effort_cmd (stamped t_k, before /pole/effort_cmd, which is then the
+record of u: what the plant waits for goes out first). Torque saturation, measured
+joints beyond their limits (or in the shaping's limit zone) and singular postures are
+counted on /diagnostics (`arm_...`; level WARN once any happened; the first of each kind
+is logged); a singular shaping task stops the node as the control law's domain does.
 
 When the control law leaves its domain the node stops commanding and reports
 stop_reason (`controller: ... at t = ... s`) on /diagnostics at level ERROR: hoop_sim
@@ -231,6 +238,7 @@ class ControlNode(GraphNode):
         self._idle_timer_periods = 0
         self._skipped_states = 0
         self._idle_streak = 0  # realtime: timer periods in a row without a new pole state
+        self._timer_tick: int | None = None  # realtime: the newest state at the last timer
         self._control_timer = None
         self.profile = TickProfile()
         self._out: dict[str, JointState] = {}  # the command messages, reused per tick
@@ -288,8 +296,7 @@ class ControlNode(GraphNode):
             return
         if self._latest is None or k > self._latest[0]:
             self._latest = (k, q_p, qp_dot)
-        if not self._commands:
-            self._timer_step()  # the sim-time timer first fires one period after the start
+        self._realtime_ready()
 
     def _on_sample(self, msg: JointState) -> None:
         if self.exit_code is not None or self.stop_reason is not None:
@@ -340,8 +347,8 @@ class ControlNode(GraphNode):
     def _hoop_input_in(self) -> None:
         if self.settings.mode == "lockstep":
             self._step_ready()
-        elif not self._commands:
-            self._timer_step()
+        else:
+            self._realtime_ready()
 
     # ---- lockstep --------------------------------------------------------------------------
     def _step_ready(self) -> None:
@@ -381,12 +388,30 @@ class ControlNode(GraphNode):
         )
 
     # ---- realtime --------------------------------------------------------------------------
-    def _timer_step(self) -> None:
-        """Realtime: compute from the latest state, once per state."""
+    def _realtime_ready(self) -> None:
+        """Realtime, on an input: compute the latest state once the inputs hoop_sim sends
+        with it are in (module docstring); the camera's frames are not waited for once
+        there is an estimate."""
         if self.stop_reason is not None or self.exit_code is not None or self._latest is None:
             return
-        k, q_p, qp_dot = self._latest
+        k = self._latest[0]
         if self._last_tick is not None and k <= self._last_tick:
+            return
+        if self.arm is not None and not self.arm.ready(k):
+            return
+        if self.estimator.awaited(k) is not None and (
+                self.estimator.name != "camera" or self.estimator.estimate is None):
+            return
+        self._realtime_step()
+
+    def _timer_step(self) -> None:
+        """Realtime watchdog, once per period of the node's clock: a period without a new
+        state is counted (the safe hold after hold_after); a state not yet computed (its
+        inputs incomplete) is computed now."""
+        if self.stop_reason is not None or self.exit_code is not None or self._latest is None:
+            return
+        k, q_p, _ = self._latest
+        if self._timer_tick is not None and k <= self._timer_tick:
             self._idle_timer_periods += 1
             self._idle_streak += 1
             silent = self._idle_streak * self.settings.control_period
@@ -394,6 +419,13 @@ class ControlNode(GraphNode):
                 self._enter_safe_hold(f"no pole state for {silent:.3f} s", k, q_p)
             return
         self._idle_streak = 0
+        self._timer_tick = k
+        if self._last_tick is None or k > self._last_tick:
+            self._realtime_step()
+
+    def _realtime_step(self) -> None:
+        """Realtime: compute the latest state (once per state)."""
+        k, q_p, qp_dot = self._latest
         if self.arm is not None and not (self.arm.has_reading(k) and (
                 self._commands or self.estimator.awaited(k) is None)):
             # The arm's first command waits for the tick's F/T reading and hoop input (a
@@ -431,22 +463,26 @@ class ControlNode(GraphNode):
                 self.get_logger().warning(event)
         t_ns = k * self.settings.period_ns
         self.profile.lap("compute")
+        # What the plant waits for goes out first (the arm's torques, else u), then the
+        # record of u and the estimate.
         messages = self._out
         messages[POLE_EFFORT_CMD] = joint_state(t_ns, self._pole_names, effort=out.u,
                                                 out=messages.get(POLE_EFFORT_CMD))
+        outputs = [(self._pub_effort, messages[POLE_EFFORT_CMD])]
         if tau is not None:
             messages[ARM_EFFORT_CMD] = joint_state(t_ns, self._joint_names, effort=tau,
                                                    out=messages.get(ARM_EFFORT_CMD))
-        estimate = (None if result.estimate is None else
-                    contact_estimate(t_ns, result.estimate, result.q_est, result.nu_est,
-                                     self.model))
+            outputs.insert(0, (self._pub_arm, messages[ARM_EFFORT_CMD]))
         self.profile.lap("build")
-        self._pub_effort.publish(messages[POLE_EFFORT_CMD])
-        if tau is not None:
-            self._pub_arm.publish(messages[ARM_EFFORT_CMD])
-        if estimate is not None:
-            self._pub_estimate.publish(estimate)
+        for publisher, msg in outputs:
+            publisher.publish(msg)
         self.profile.lap("publish")
+        if result.estimate is not None:
+            estimate = contact_estimate(t_ns, result.estimate, result.q_est, result.nu_est,
+                                        self.model)
+            self.profile.lap("build")
+            self._pub_estimate.publish(estimate)
+            self.profile.lap("publish")
         self.profile.end_tick()
         self._last_tick = k
         self._commands += 1
