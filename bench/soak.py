@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -39,18 +40,44 @@ def children(pid: int) -> list[int]:
     return [int(p) for p in text.split()]
 
 
-def node_rss(pid: int) -> tuple[str, float] | None:
-    """(node module, VmRSS [MB]) of a node process, None once it is gone."""
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def node_rss(pid: int) -> tuple[str, float, float] | None:
+    """(node module, VmRSS [MB], CPU time so far [s], every thread) of a node process,
+    None once it is gone."""
     try:
         cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
         status = Path(f"/proc/{pid}/status").read_text()
+        stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     except OSError:
         return None
     module = cmdline[2].decode() if len(cmdline) > 2 and cmdline[1] == b"-m" else str(pid)
+    cpu = (int(stat[11]) + int(stat[12])) / CLOCK_TICKS  # utime + stime
     for line in status.splitlines():
         if line.startswith("VmRSS:"):
-            return module.rsplit(".", 1)[-1], int(line.split()[1]) / 1024.0
+            return module.rsplit(".", 1)[-1], int(line.split()[1]) / 1024.0, cpu
     return None
+
+
+def foreign_rt_processes(ours: set[int]) -> set[str]:
+    """`pid command` of the processes at a real-time policy (SCHED_FIFO / SCHED_RR) that
+    are not ours nor kernel threads: other programs' real-time work takes the real-time
+    bandwidth of the cores (the kernel's throttling then stops every real-time task of
+    a core, ours too, for up to 50 ms per second: docs/ros_graph.md, "Real time")."""
+    found = set()
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) in ours:
+            continue
+        try:
+            stat = (proc / "stat").read_text()
+            name, fields = stat[stat.index("(") + 1:stat.rindex(")")], stat.rsplit(")", 1)[1]
+            fields = fields.split()
+        except (OSError, ValueError):
+            continue
+        if fields[1] != "2" and int(fields[38]) in (os.SCHED_FIFO, os.SCHED_RR):
+            found.add(f"{proc.name} {name}")  # ppid 2: a kernel thread
+    return found
 
 
 def tick_windows(bag: Path) -> dict[str, dict[str, tuple[float, float]]]:
@@ -88,15 +115,20 @@ def main() -> int:
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     started = time.monotonic()
     memory: dict[str, list[float]] = {}
+    cpu: dict[str, list[tuple[float, float]]] = {}  # (wall [s], CPU time [s]) samples
+    foreign: set[str] = set()
     deadline = started + args.duration * 2 + 300  # a bound: the launcher is ended past it
     while launcher.poll() is None and time.monotonic() < deadline:
         time.sleep(args.sample)
         if time.monotonic() - started < args.warmup:
             continue
-        for pid in children(launcher.pid):
+        ours = set(children(launcher.pid))
+        foreign |= foreign_rt_processes(ours | {launcher.pid, os.getpid()})
+        for pid in ours:
             got = node_rss(pid)
             if got is not None:
                 memory.setdefault(got[0], []).append(got[1])
+                cpu.setdefault(got[0], []).append((time.monotonic(), got[2]))
     if launcher.poll() is None:
         launcher.terminate()
     output = launcher.communicate(timeout=120)[0]
@@ -105,12 +137,17 @@ def main() -> int:
     print(f"soak: {args.plant}, {args.duration:g} s real time, stop reason "
           f"{summary.get('stop_reason')}; held ticks {summary.get('held_ticks')}, jitter p99 "
           f"{summary.get('tick_jitter_ms_p99')} ms; run folder {out}")
-    print("\n| node | RSS first [MB] | RSS last [MB] | growth [MB] | samples |")
-    print("|---|---|---|---|---|")
+    print(f"other programs at a real-time policy during the run: {sorted(foreign) or 'none'}")
+    print("\n| node | RSS first [MB] | RSS max [MB] | RSS last [MB] | growth [MB] | CPU "
+          "[% of a core] | samples |")
+    print("|---|---|---|---|---|---|---|")
     for node, values in sorted(memory.items()):
         growth = values[-1] - values[0]
         ok &= growth < MEMORY_GOAL_MB
-        print(f"| {node} | {values[0]:.1f} | {values[-1]:.1f} | {growth:+.1f} | {len(values)} |")
+        (w0, c0), (w1, c1) = cpu[node][0], cpu[node][-1]
+        load = 100.0 * (c1 - c0) / (w1 - w0) if w1 > w0 else float("nan")
+        print(f"| {node} | {values[0]:.1f} | {max(values):.1f} | {values[-1]:.1f} | "
+              f"{growth:+.1f} | {load:.0f} | {len(values)} |")
     print("\n| node | tick_ms_total first / last min | tick_cpu_ms first / last min |")
     print("|---|---|---|")
     for node, keys in sorted(tick_windows(out / "bag").items()):

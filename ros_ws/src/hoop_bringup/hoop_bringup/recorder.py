@@ -7,15 +7,21 @@ Parameters:
         hoop_graph.contract.TOPICS) or ``name:pkg/msg/Type``; default all of §6.
     flush_interval (double, s): wall-time bound on unflushed data (crash safety), 1.0.
 
-Subscriptions are raw (no deserialization) with graph.RECORDER_QOS. A topic's channel is
-created on its first message, with the QoS profiles its publishers offer at that moment
-(rosbag2 records those too); topics that got no message are listed with count 0.
+Subscriptions are raw (no deserialization) with graph.RECORDER_QOS, and polled: every
+POLL_PERIOD_S the recorder takes what is queued on each of them (`Recorder.poll`), with
+no executor and no callback per message. The rclpy executor costs about 0.25 ms per
+callback: one wake-up per message was 2.8 ms of CPU per 5 ms tick of the SPEC §6 traffic,
+more than a time-shared recorder gets on a loaded machine; it fell behind and its DDS
+queues (keep last 10000 per topic) filled, +50 MB in 60 s (issue #16). A topic's channel
+is created on its first message, with the QoS profiles its publishers offer at that
+moment (rosbag2 records those too); topics that got no message are listed with count 0.
 
 Times: log time = the message's own stamp for the types that begin with one (a Header,
-or rosgraph_msgs/Clock: STAMPED_TYPES), read from the CDR bytes without deserializing;
-otherwise receive time on the node's clock, i.e. sim time under ``use_sim_time:=true``
-(as ``ros2 bag record --use-sim-time``; messages before the first /clock get log time 0),
-wall time otherwise. Receive time alone lags sim time when the recorder falls behind a
+or rosgraph_msgs/Clock: STAMPED_TYPES) or whose first element does (a MarkerArray's
+first marker: FIRST_ELEMENT_STAMPED_TYPES), read from the CDR bytes without
+deserializing; otherwise receive time: sim time under ``use_sim_time:=true`` (the newest
+/clock recorded, as ``ros2 bag record --use-sim-time``; 0 before the first), wall time
+otherwise. Receive time alone lags sim time when the recorder falls behind a
 lockstep run, which would make ``ros2 bag play`` and Foxglove show wrong timing. Publish
 time = the DDS source timestamp (wall). Sequence = the publisher's sequence number (low
 32 bits). Two lockstep runs give identical payloads.
@@ -27,11 +33,11 @@ all but about the last flush_interval.
 
 from __future__ import annotations
 
-import functools
 import signal
 import struct
 import sys
 import threading
+import time
 from collections.abc import Iterator, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
@@ -39,8 +45,6 @@ from typing import Any
 
 import rclpy
 from hoop_graph.contract import RECORDER_QOS, TOPICS
-from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
@@ -52,10 +56,10 @@ from hoop_bringup.bag.typesupport import message_class
 from hoop_bringup.bag.writer import BagWriter
 
 NODE_NAME = "hoop_recorder"
-_FLUSH_CHECK_PERIOD_S = 0.25
-_SPIN_TIMEOUT_S = 0.1  # how soon a stop signal is seen
+POLL_PERIOD_S = 0.01  # the subscriptions are polled at 100 Hz (wall)
 _DRAIN_IDLE_S = 0.05
-_DRAIN_LIMIT = 1000  # messages taken per callback before other topics get their turn
+_DRAIN_LIMIT = 1000  # messages taken per topic per poll before the other topics' turn
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
 
 def parse_topics(entries: Sequence[str]) -> dict[str, str]:
@@ -83,6 +87,8 @@ STAMPED_TYPES = frozenset({
     "geometry_msgs/msg/PoseWithCovarianceStamped", "geometry_msgs/msg/WrenchStamped",
     "diagnostic_msgs/msg/DiagnosticArray",
 })
+# Sequences whose elements begin with a Header: the first element's stamp.
+FIRST_ELEMENT_STAMPED_TYPES = frozenset({"visualization_msgs/msg/MarkerArray"})
 
 
 def stamp_ns_of(type_name: str, data: bytes) -> int | None:
@@ -90,22 +96,26 @@ def stamp_ns_of(type_name: str, data: bytes) -> int | None:
 
     CDR: a 4-byte encapsulation header (byte 1: 1 little-endian, 0 big-endian), then
     int32 sec and uint32 nanosec.
+    A FIRST_ELEMENT_STAMPED_TYPES message: the uint32 length of its sequence, then the
+    first element's stamp (None for an empty sequence).
     """
-    if type_name not in STAMPED_TYPES or len(data) < 12:
+    offset = (4 if type_name in STAMPED_TYPES else
+              8 if type_name in FIRST_ELEMENT_STAMPED_TYPES else None)
+    if offset is None or len(data) < offset + 8:
         return None
-    sec, nanosec = struct.unpack("<iI" if data[1] == 1 else ">iI", data[4:12])
+    order = "<" if data[1] == 1 else ">"
+    if offset == 8 and not struct.unpack(order + "I", data[4:8])[0]:
+        return None
+    sec, nanosec = struct.unpack(order + "iI", data[offset:offset + 8])
     return max(0, sec * 1_000_000_000 + nanosec)
 
 
 def drain(subscription: Subscription,
           limit: int = _DRAIN_LIMIT) -> Iterator[tuple[bytes, dict[str, Any]]]:
     """The messages queued on a raw subscription, (CDR bytes, message info), at most
-    `limit` (then the executor gives the other topics their turn).
-
-    The rclpy executor costs ~0.25 ms per callback (3-4k messages/s on this machine,
-    less than the SPEC §6 traffic); taking the queued messages in the callback, as the
-    executor itself does (Subscription.handle.take_message), handles >20k messages/s.
-    """
+    `limit` (then the other topics get their turn), taken as the executor itself does
+    (Subscription.handle.take_message): >20k messages/s, where one executor callback
+    per message gives 3-4k on this machine."""
     with subscription.handle:
         for _ in range(limit):
             taken = subscription.handle.take_message(subscription.msg_type, True)
@@ -128,31 +138,33 @@ class Recorder(Node):
             type_hash(type_name)
         self.writer = BagWriter(output or default_output(), flush_interval_s=flush_interval)
         self.received = 0
-        self._subscriptions_by_topic: dict[str, Subscription] = {}
-        for topic, type_name in self.topics.items():
-            self._subscriptions_by_topic[topic] = self.create_subscription(
-                message_class(type_name),
-                topic,
-                functools.partial(self._on_ready, topic),
-                RECORDER_QOS,
-                raw=True,
-            )
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(_FLUSH_CHECK_PERIOD_S, self.writer.flush_if_due, clock=steady)
+        self._sim_time = self.get_parameter("use_sim_time").value
+        self._clock_ns = 0  # the newest /clock recorded (receive time under use_sim_time)
+        # /clock first: a poll then gives the unstamped messages of a tick that tick's time.
+        order = sorted(self.topics, key=lambda topic: self.topics[topic] != CLOCK_TYPE)
+        self._subscriptions_by_topic: dict[str, Subscription] = {
+            topic: self.create_subscription(message_class(self.topics[topic]), topic,
+                                            _polled, RECORDER_QOS, raw=True)
+            for topic in order}
         self.get_logger().info(f"recording {len(self.topics)} topics into {self.writer.bag_dir}")
 
-    def _on_ready(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
-        """Subscription callback: record the message, then the ones queued behind it
-        (drain)."""
-        self._record(topic, data, info)
-        for taken in drain(self._subscriptions_by_topic[topic]):
-            self._record(topic, *taken)
+    def poll(self) -> int:
+        """Take and record what is queued on every subscription (at most _DRAIN_LIMIT per
+        topic); returns how many messages."""
+        before = self.received
+        for topic, subscription in self._subscriptions_by_topic.items():
+            for taken in drain(subscription):
+                self._record(topic, *taken)
+        return self.received - before
 
     def _record(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         type_name = self.topics[topic]
         log_time_ns = stamp_ns_of(type_name, data)
+        if type_name == CLOCK_TYPE and log_time_ns is not None:
+            self._clock_ns = max(self._clock_ns, log_time_ns)
         if log_time_ns is None:
-            log_time_ns = self.get_clock().now().nanoseconds
+            log_time_ns = (self._clock_ns if self._sim_time
+                           else self.get_clock().now().nanoseconds)
         if not self.writer.has_topic(topic):
             offered = [p.qos_profile for p in self.get_publishers_info_by_topic(topic)]
             self.writer.add_topic(topic, type_name, [profile_to_dict(q) for q in offered])
@@ -175,20 +187,26 @@ class Recorder(Node):
         return self.writer.message_counts
 
 
+def _polled(*_: object) -> None:
+    """The subscriptions' callback, never called: the recorder is in no executor (it
+    polls them, `Recorder.poll`)."""
+
+
 def spin_until_signal(recorder: Recorder) -> None:
-    """Spin until SIGINT or SIGTERM, then until a 50 ms wait brings no more messages."""
+    """Poll every POLL_PERIOD_S (flushing when due) until SIGINT or SIGTERM, then until a
+    50 ms wait brings no more messages."""
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    executor = SingleThreadedExecutor()
-    executor.add_node(recorder)
     while not stop.is_set():
-        executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
-    before = -1
-    while before != recorder.received:
-        before = recorder.received
-        executor.spin_once(timeout_sec=_DRAIN_IDLE_S)
-    executor.remove_node(recorder)
+        started = time.monotonic()
+        recorder.poll()
+        recorder.writer.flush_if_due()
+        stop.wait(max(0.0, POLL_PERIOD_S - (time.monotonic() - started)))
+    while True:
+        time.sleep(_DRAIN_IDLE_S)
+        if not recorder.poll():
+            break
 
 
 def main(argv: Sequence[str] | None = None) -> int:

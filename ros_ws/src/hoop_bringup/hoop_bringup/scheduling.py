@@ -5,7 +5,7 @@ In realtime mode the plant, the controller and the camera are the loop: they run
 SCHED_FIFO (hoop_sim 80 above hoop_control 70 above hoop_vision_emu 60, all above every
 time-shared process), hoop_sim and the camera pinned to the last core, the controller
 alone on the one before (`rt_cores`), so that nothing of lower priority delays a tick;
-the recorder stays time-shared (SCHED_OTHER, niced) on any core. Two cores, not one: a
+the recorder below them (SCHED_FIFO 10) on any core. Two cores, not one: a
 tick costs hoop_sim about 2 ms and hoop_control 3-4 ms of CPU on this machine
 (docs/ros_graph.md), together more than the 5 ms period. The camera is in the loop too:
 time-shared on a loaded machine its frames came later than their latency, and the
@@ -14,7 +14,12 @@ core, not the controller's: below the controller on its core (3-4 ms of every 5 
 period, with the camera's PnP 3-5 ms per 20 ms frame) it was starved, its frames came
 more than the estimator's history late and were discarded, and the estimate went stale
 into the safe hold with the camera running (docs/ros_graph.md, "Real time"); the plant's
-core has room (about 2 ms per period). Every SCHED_FIFO
+core has room (about 2 ms per period). The recorder is real-time too, below the loop:
+time-shared on this loaded machine (load 20-25) it got 2.5 % of a core, fell seconds
+behind, and the graph's reliable writers, whose samples it held unread, stalled (hoop_sim
+was found spinning at 91 % of its core, no tick for minutes); it polls its subscriptions
+(hoop_bringup.recorder: a fraction of the CPU of one callback per message), so at
+SCHED_FIFO 10 it keeps up without taking the loop's time. Every SCHED_FIFO
 node blocks between ticks (hoop_sim on its wall-clock timer, the others on /clock or
 their inputs, in rcl_wait), so it uses its core only for the tick's work; Linux's
 real-time throttling (sched_rt_runtime_us, 95 % by default) bounds what a runaway one
@@ -34,7 +39,9 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60}  # SCHED_FIFO
+# SCHED_FIFO; the recorder lowest, on any core (RT_CORES has no entry for it).
+RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60,
+                 "hoop_recorder": 10}
 RT_CORES = {"hoop_sim": -1, "hoop_control": -2, "hoop_vision_emu": -1}  # of our cores
 
 
@@ -67,7 +74,7 @@ def plan(name: str, nice: int, realtime: bool, rt: bool = True, pin: bool = True
          ) -> Scheduling:
     """The scheduling of node `name` (its SCHED_OTHER nice value `nice`): in realtime
     mode with rt, the nodes of RT_PRIORITIES at SCHED_FIFO (nice does not apply); with
-    pin, those on their `rt_cores()`; otherwise (lockstep, the recorder, or both off)
+    pin, those on their `rt_cores()`; otherwise (lockstep, other nodes, or both off)
     time-shared at nice on any core."""
     if not realtime or name not in RT_PRIORITIES:
         return Scheduling(nice=nice)

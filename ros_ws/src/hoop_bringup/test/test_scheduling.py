@@ -28,7 +28,9 @@ def test_plan_by_mode_and_options(two_cores: None) -> None:
     # The camera on the plant's core, below it: the controller's core is full.
     assert scheduling.plan("hoop_vision_emu", 0, realtime=True) == Scheduling(
         60, frozenset({1}))
-    assert scheduling.plan("hoop_recorder", 10, realtime=True) == Scheduling(nice=10)
+    # The recorder real-time too, below the loop, on any core.
+    assert scheduling.plan("hoop_recorder", 10, realtime=True) == Scheduling(10, None)
+    assert scheduling.plan("hoop_foxglove", 10, realtime=True) == Scheduling(nice=10)
     assert scheduling.plan("hoop_sim", 0, True, rt=False) == Scheduling(0, frozenset({1}))
     assert scheduling.plan("hoop_sim", 0, True, pin=False) == Scheduling(80, None)
     assert sim.describe() == "SCHED_FIFO 80 on cpus [1]"
