@@ -15,7 +15,7 @@ one); the run folders go to --out (default a temporary folder). Figures depend o
 machine and its load.
 
 Run: .venv/bin/python bench/bench_graph.py [--lockstep-duration S]
-     [--realtime-duration S] [--repeat N] [--out DIR] [--skip-lockstep] [--timeout S]
+     [--realtime-duration S (0: none)] [--repeat N] [--out DIR] [--skip-lockstep] [--timeout S]
      [--launch-arg=ARG ...]   (passed to hoop-launch, e.g. --launch-arg=--no-rt,
      --launch-arg=--plant=talos_arm, --launch-arg=--config=FILE)
 """
@@ -55,7 +55,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--lockstep-duration", type=float, default=20.0)
-    parser.add_argument("--realtime-duration", type=float, default=60.0)
+    parser.add_argument("--realtime-duration", type=float, default=60.0,
+                        help="0: no realtime run")
     parser.add_argument("--repeat", type=int, default=1, help="lockstep runs")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--skip-lockstep", action="store_true")
@@ -77,6 +78,8 @@ def main() -> None:
               f"p99 {summary['command_wait_ms_p99']:.3f} ms   launch wall time {wall:5.1f} s "
               f"({summary['stop_reason']})")
 
+    if args.realtime_duration <= 0.0:
+        return
     print(f"realtime, 200 Hz, {args.realtime_duration:g} s:")
     summary, wall = launch(out / "realtime", "--mode", "realtime", "--duration",
                            str(args.realtime_duration), *args.launch_arg,
