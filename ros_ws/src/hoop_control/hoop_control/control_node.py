@@ -330,6 +330,8 @@ class ControlNode(GraphNode):
             self.drop(HOOP_POSE_ESTIMATE, exc if isinstance(exc, MessageError)
                       else MessageError(str(exc), "off_grid"))
             return
+        if self.settings.mode == "realtime" and self.estimator.name == "camera":
+            self._fuse_late(k)
         self._hoop_input_in()
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
@@ -403,6 +405,18 @@ class ControlNode(GraphNode):
                 self.estimator.name != "camera" or self.estimator.estimate is None):
             return
         self._realtime_step()
+
+    def _fuse_late(self, k_e: int) -> None:
+        """Realtime, camera: a frame exposed at tick k_e that comes after the tick it was
+        due at was computed is fused now, between ticks. It is the filter update the next
+        tick would make (the same measurement into the same history: the next estimate is
+        the same), with its re-propagation over the ticks since the exposure taken off the
+        next tick's critical path: the ticks after a late frame were the slow ones (the
+        arm: command 4.1 ms after its state, median, against 2.0 ms on the other ticks)."""
+        core = self.estimator.core
+        if self._last_tick is None or k_e + core.latency_ticks > self._last_tick:
+            return
+        self.estimator.estimate = core.fuse(self._last_tick)
 
     def _timer_step(self) -> None:
         """Realtime watchdog, once per period of the node's clock: a period without a new
