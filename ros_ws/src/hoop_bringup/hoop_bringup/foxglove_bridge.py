@@ -19,8 +19,8 @@ never count in the graph's start-up handshake (node_support.OBSERVER_NODES). The
 are best effort, keep last BRIDGE_DEPTH: a reliable writer never waits for a best-effort
 reader, so a slow viewer loses samples instead of slowing the loop.
 
-Times: log time = the message's sim time: its leading stamp (as the recorder's,
-hoop_bringup.recorder.stamp_ns_of), a MarkerArray's first marker's stamp, else the
+Times: log time = the message's sim time: its leading stamp, a MarkerArray's first
+marker's stamp (the recorder's, hoop_bringup.recorder.stamp_ns_of), else the
 node's clock (sim time under use_sim_time), so that the app's timeline is sim time.
 With use_sim_time the server also has the Time capability and broadcasts the node's sim
 time (its /clock) every TIME_PERIOD_S of wall time: the app's current time is the graph's.
@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import functools
 import signal
-import struct
 import sys
 import threading
 from collections.abc import Sequence
@@ -60,8 +59,6 @@ NODE_NAME = "hoop_foxglove"
 PARAMETERS = ("use_sim_time", "host", "port", "topics")
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
-CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
-MARKER_ARRAY_TYPE = "visualization_msgs/msg/MarkerArray"
 BRIDGE_DEPTH = 100
 BRIDGE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -79,17 +76,6 @@ def ros2_schema(type_name: str) -> foxglove.Schema:
     bag's MCAP schema records; raises BagError if the type is not installed."""
     return foxglove.Schema(name=type_name, encoding="ros2msg",
                            data=message_definition(type_name).encode())
-
-
-def log_time_of(type_name: str, data: bytes) -> int | None:
-    """The sim time [ns] of a CDR message: its leading stamp (stamp_ns_of), for a
-    MarkerArray its first marker's (after the 4-byte encapsulation and the uint32 marker
-    count), else None."""
-    if type_name == MARKER_ARRAY_TYPE:
-        if len(data) < 16 or not struct.unpack("<I" if data[1] == 1 else ">I", data[4:8])[0]:
-            return None
-        return stamp_ns_of(CLOCK_TYPE, data[:4] + data[8:16])
-    return stamp_ns_of(type_name, data)
 
 
 class FoxgloveBridge(Node):
@@ -184,7 +170,7 @@ class FoxgloveBridge(Node):
 
     def _forward(self, topic: str, data: bytes) -> None:
         type_name = self.topics[topic]
-        log_time_ns = log_time_of(type_name, data)
+        log_time_ns = stamp_ns_of(type_name, data)
         if log_time_ns is None:
             log_time_ns = self.get_clock().now().nanoseconds
         self._fg_channels[topic].log(data, log_time=log_time_ns)

@@ -44,9 +44,9 @@ parameters.
 Real-time scheduling (realtime mode; hoop_bringup.scheduling): hoop_sim, hoop_control and
 hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim and hoop_vision_emu pinned to
 the last core, hoop_control to the one before; the recorder at SCHED_FIFO 10 on any
-core; where the OS refuses, a warning names the node and it runs with normal scheduling. `--no-rt`: no SCHED_FIFO;
-`--no-pin`: no pinning. What each node asked for is written to <run>/graph.json
-(`scheduling`).
+core; where the OS refuses, a warning names the node and it runs with normal
+scheduling. `--no-rt`: no SCHED_FIFO; `--no-pin`: no pinning. What each node asked for
+is written to <run>/graph.json (`scheduling`).
 
 --foxglove [PORT]: also run the Foxglove bridge (hoop_bringup.foxglove_bridge, a process
 of its own at the recorder's low priority), serving the graph's topics live on

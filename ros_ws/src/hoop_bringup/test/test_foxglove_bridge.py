@@ -1,5 +1,6 @@
-"""hoop_foxglove without a graph: the log times it reads from CDR bytes, and its errors
-(a bad port, a port in use: exit 2 naming it)."""
+"""hoop_foxglove without a graph: its errors (a bad port, a port in use: exit 2 naming it).
+Its log times are the recorder's (hoop_bringup.recorder.stamp_ns_of:
+test_recorder_stamps.py)."""
 
 from __future__ import annotations
 
@@ -10,30 +11,13 @@ import sys
 import pytest
 from hoop_graph.node import OBSERVER_NODES
 from hoop_graph.testing import fresh_domain_id, graph_env
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
-from visualization_msgs.msg import Marker, MarkerArray
 
-from hoop_bringup.foxglove_bridge import MARKER_ARRAY_TYPE, NODE_NAME, log_time_of
+from hoop_bringup.foxglove_bridge import NODE_NAME
 from hoop_bringup.launch import Launch, LaunchError, build_parser
 
 
 def test_the_bridge_is_an_observer_of_the_handshake():
     assert NODE_NAME in OBSERVER_NODES
-
-
-def test_log_time_is_the_stamp_of_the_cdr_bytes():
-    first = Marker()
-    first.header.stamp.sec, first.header.stamp.nanosec = 3, 5
-    later = Marker()
-    later.header.stamp.sec = 9
-    data = serialize_message(MarkerArray(markers=[first, later]))
-    assert log_time_of(MARKER_ARRAY_TYPE, data) == 3_000_000_005
-    assert log_time_of(MARKER_ARRAY_TYPE, serialize_message(MarkerArray())) is None
-    state = JointState()
-    state.header.stamp.sec, state.header.stamp.nanosec = 2, 7
-    assert log_time_of("sensor_msgs/msg/JointState", serialize_message(state)) == 2_000_000_007
-    assert log_time_of("std_msgs/msg/String", b"\x00\x01\x00\x00abcdefgh") is None
 
 
 def bridge(*params: str) -> subprocess.CompletedProcess:
