@@ -120,10 +120,10 @@ def main() -> int:
     deadline = started + args.duration * 2 + 300  # a bound: the launcher is ended past it
     while launcher.poll() is None and time.monotonic() < deadline:
         time.sleep(args.sample)
-        if time.monotonic() - started < args.warmup:
-            continue
         ours = set(children(launcher.pid))
         foreign |= foreign_rt_processes(ours | {launcher.pid, os.getpid()})
+        if time.monotonic() - started < args.warmup:
+            continue
         for pid in ours:
             got = node_rss(pid)
             if got is not None:
