@@ -22,14 +22,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hoop_graph.contract import CLOCK, HOOP_CONTACT_STATE_TRUTH, POLE_EFFORT_CMD, POLE_JOINT_STATES
+from hoop_graph.contract import (
+    CLOCK,
+    HOOP_CONTACT_STATE_TRUTH,
+    HOOP_POSE_ESTIMATE,
+    POLE_EFFORT_CMD,
+    POLE_JOINT_STATES,
+)
 from hoop_graph.msg_conv import joint_state, stamp_ns
 from hoop_graph.params import parse_subscriber_counts
 from hoop_graph.testing import GraphPeer, fresh_domain_id, graph_env
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from hoop_bringup.bag.reader import bag_info
+from hoop_bringup.bag.reader import bag_info, iter_raw
 from hoop_bringup.launch import merged_parameters
 from hoop_bringup.run_data import GraphRun
 from hoop_core.closed_loop import run_closed_loop
@@ -255,6 +261,16 @@ def test_vision_silent_in_realtime_goes_to_safe_hold(tmp_path, start_launch, chi
     assert control.message.startswith("safe hold: hoop estimate stale")
     since = control.number("safe_hold_since")
     traj = run.trajectory
-    assert 2.0 < since < traj.t[-1] - 0.5
+    # When the camera stopped, in sim time: the exposure of the last frame before the
+    # outage (the longest wall-clock gap between frames). Not 2 s: sim time lags the wall
+    # clock by the ticks the sim missed (a stall of 0.3 s at start-up was seen).
+    frames = [(raw.publish_time_ns, raw.log_time_ns * 1e-9)
+              for raw in iter_raw(out / "bag", [HOOP_POSE_ESTIMATE])]
+    gap = max(range(1, len(frames)), key=lambda i: frames[i][0] - frames[i - 1][0])
+    assert frames[gap][0] - frames[gap - 1][0] > 1e9  # the 1.5 s outage
+    stopped = frames[gap - 1][1]
+    assert stopped > 1.0  # the camera ran, and no safe hold came before it stopped:
+    assert stopped < since < stopped + 0.5  # the hold is the outage's (hold_after 0.2 s)
+    assert since < traj.t[-1] - 0.5
     held = traj.t > since + 0.5  # the pole comes to rest under the hold
     assert np.abs(traj.nu[held, 2:]).max() < 0.1
