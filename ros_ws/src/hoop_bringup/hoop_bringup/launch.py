@@ -625,6 +625,10 @@ class Launch:
         seen = None
         while True:
             time.sleep(POLL_S)
+            for child in self.children.values():  # threads created since (issue #16)
+                if child.scheduling.rt_priority:
+                    for name in scheduling.demote_threads(child.proc.pid):
+                        self.log(f"{child.name}: thread {name} time-shared")
             for child in self.children.values():
                 code = child.poll()
                 if code is None or (child is sim and code == 0):

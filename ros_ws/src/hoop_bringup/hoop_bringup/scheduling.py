@@ -102,6 +102,37 @@ def child_setup(scheduling: Scheduling, warn: Callable[[str], None]) -> None:
                  f"scheduling")
 
 
+# Fast DDS's asynchronous thread (heartbeats, retransmissions, discovery; the graph's
+# publications are synchronous, in the node's own thread). At the node's SCHED_FIFO
+# priority it was seen spinning (57 s of CPU in 56 s, in hoop_sim during the start-up
+# handshake), starving hoop_vision_emu below it on the same core: the run could not start.
+# Time-shared, a spin of it cannot starve the loop.
+DEMOTED_THREADS = ("dds.asyn",)
+
+
+def demote_threads(pid: int, prefixes: tuple[str, ...] = DEMOTED_THREADS) -> list[str]:
+    """Set the threads of process pid whose names begin with one of prefixes, if at a
+    real-time policy, to SCHED_OTHER; returns their names (none once the process is
+    gone)."""
+    demoted = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return demoted
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as comm:
+                name = comm.read().strip()
+            if not name.startswith(prefixes) or os.sched_getscheduler(int(tid)) not in (
+                    os.SCHED_FIFO, os.SCHED_RR):
+                continue
+            os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            continue  # the thread ended
+        demoted.append(name)
+    return demoted
+
+
 def applied(pid: int, wanted: Scheduling) -> str | None:
     """None if process pid runs as `wanted` asked (policy, priority, cores), else what it
     got instead, as text (the launcher logs it as a warning)."""
