@@ -51,11 +51,11 @@ a grace period each); the summary is written in every case. Exit 2: bad options 
 parameters.
 
 Real-time scheduling (realtime mode; hoop_bringup.scheduling): hoop_sim, hoop_control and
-hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim pinned to the last core, the
-other two to the one before; the recorder time-shared (niced); where the OS refuses, a
-warning names the node and it runs with normal scheduling. `--no-rt`: no SCHED_FIFO;
-`--no-pin`: no pinning. What each node asked for is written to <run>/graph.json
-(`scheduling`).
+hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim and hoop_vision_emu pinned to
+the last core, hoop_control to the one before; the recorder at SCHED_FIFO 10 on any
+core; where the OS refuses, a warning names the node and it runs with normal
+scheduling. `--no-rt`: no SCHED_FIFO; `--no-pin`: no pinning. What each node asked for
+is written to <run>/graph.json (`scheduling`).
 
 --foxglove [PORT]: also run the Foxglove bridge (hoop_bringup.foxglove_bridge, a process
 of its own at the recorder's low priority), serving the graph's topics live on
@@ -641,6 +641,10 @@ class Launch:
         seen = None
         while True:
             time.sleep(POLL_S)
+            for child in self.children.values():  # threads created since (issue #16)
+                if child.scheduling.rt_priority:
+                    for name in scheduling.demote_threads(child.proc.pid):
+                        self.log(f"{child.name}: thread {name} time-shared")
             for child in self.children.values():
                 code = child.poll()
                 if code is None or (child is sim and code == 0):
