@@ -3,13 +3,23 @@ computer does (issue #16).
 
 In realtime mode the plant, the controller and the camera are the loop: they run at
 SCHED_FIFO (hoop_sim 80 above hoop_control 70 above hoop_vision_emu 60, all above every
-time-shared process), hoop_sim pinned to the last core, the controller and the camera to
-the one before (`rt_cores`), so that nothing of lower priority delays a tick; the
-recorder stays time-shared (SCHED_OTHER, niced) on any core. Two cores, not one: a tick
-costs hoop_sim and hoop_control about 2-3 ms each on this machine (docs/ros_graph.md),
-together more than the 5 ms period. The camera is in the loop too: time-shared on a
-loaded machine its frames came later than their latency, and the controller, which waits
-for its first estimate, never started (docs/ros_graph.md, "Real time"). Every SCHED_FIFO
+time-shared process), hoop_sim and the camera pinned to the last core, the controller
+alone on the one before (`rt_cores`), so that nothing of lower priority delays a tick;
+the recorder below them (SCHED_FIFO 10) on any core. Two cores, not one: a
+tick costs hoop_sim about 2 ms and hoop_control 3-4 ms of CPU on this machine
+(docs/ros_graph.md), together more than the 5 ms period. The camera is in the loop too:
+time-shared on a loaded machine its frames came later than their latency, and the
+controller, which waits for its first estimate, never started. It shares the plant's
+core, not the controller's: below the controller on its core (3-4 ms of every 5 ms
+period, with the camera's PnP 3-5 ms per 20 ms frame) it was starved, its frames came
+more than the estimator's history late and were discarded, and the estimate went stale
+into the safe hold with the camera running (docs/ros_graph.md, "Real time"); the plant's
+core has room (about 2 ms per period). The recorder is real-time too, below the loop:
+time-shared on this loaded machine (load 20-25) it got 2.5 % of a core, fell seconds
+behind, and the graph's reliable writers, whose samples it held unread, stalled (hoop_sim
+was found spinning at 91 % of its core, no tick for minutes); it polls its subscriptions
+(hoop_bringup.recorder: a fraction of the CPU of one callback per message), so at
+SCHED_FIFO 10 it keeps up without taking the loop's time. Every SCHED_FIFO
 node blocks between ticks (hoop_sim on its wall-clock timer, the others on /clock or
 their inputs, in rcl_wait), so it uses its core only for the tick's work; Linux's
 real-time throttling (sched_rt_runtime_us, 95 % by default) bounds what a runaway one
@@ -29,8 +39,10 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60}  # SCHED_FIFO
-RT_CORES = {"hoop_sim": -1, "hoop_control": -2, "hoop_vision_emu": -2}  # of our cores
+# SCHED_FIFO; the recorder lowest, on any core (RT_CORES has no entry for it).
+RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60,
+                 "hoop_recorder": 10}
+RT_CORES = {"hoop_sim": -1, "hoop_control": -2, "hoop_vision_emu": -1}  # of our cores
 
 
 def rt_cores() -> dict[str, int]:
@@ -62,7 +74,7 @@ def plan(name: str, nice: int, realtime: bool, rt: bool = True, pin: bool = True
          ) -> Scheduling:
     """The scheduling of node `name` (its SCHED_OTHER nice value `nice`): in realtime
     mode with rt, the nodes of RT_PRIORITIES at SCHED_FIFO (nice does not apply); with
-    pin, those on their `rt_cores()`; otherwise (lockstep, the recorder, or both off)
+    pin, those on their `rt_cores()`; otherwise (lockstep, other nodes, or both off)
     time-shared at nice on any core."""
     if not realtime or name not in RT_PRIORITIES:
         return Scheduling(nice=nice)
@@ -88,6 +100,37 @@ def child_setup(scheduling: Scheduling, warn: Callable[[str], None]) -> None:
         except OSError as error:
             warn(f"cannot run at SCHED_FIFO {scheduling.rt_priority}: {error}; normal "
                  f"scheduling")
+
+
+# Fast DDS's asynchronous thread (heartbeats, retransmissions, discovery; the graph's
+# publications are synchronous, in the node's own thread). At the node's SCHED_FIFO
+# priority it was seen spinning (57 s of CPU in 56 s, in hoop_sim during the start-up
+# handshake), starving hoop_vision_emu below it on the same core: the run could not start.
+# Time-shared, a spin of it cannot starve the loop.
+DEMOTED_THREADS = ("dds.asyn",)
+
+
+def demote_threads(pid: int, prefixes: tuple[str, ...] = DEMOTED_THREADS) -> list[str]:
+    """Set the threads of process pid whose names begin with one of prefixes, if at a
+    real-time policy, to SCHED_OTHER; returns their names (none once the process is
+    gone)."""
+    demoted = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return demoted
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as comm:
+                name = comm.read().strip()
+            if not name.startswith(prefixes) or os.sched_getscheduler(int(tid)) not in (
+                    os.SCHED_FIFO, os.SCHED_RR):
+                continue
+            os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            continue  # the thread ended
+        demoted.append(name)
+    return demoted
 
 
 def applied(pid: int, wanted: Scheduling) -> str | None:
