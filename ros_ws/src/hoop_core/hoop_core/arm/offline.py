@@ -81,8 +81,9 @@ def main_arm(args: argparse.Namespace) -> int:
         _check_args(args, setup)
         scenario = setup.scenario
         config = config_from_args(args, scenario.params, scenario.gamma_dot_d)
-        if args.controller == "default" and args.capture is None:
-            # the arm's working law carries its capture strategy unless --capture off
+        if args.controller == "default" and args.capture != "off":
+            # the arm's working law carries the arm's capture strategy (--capture on
+            # included) unless --capture off
             config = with_arm_capture(config)
         q0, nu0 = arm_start(setup, parse_assignments(args.init))
         camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
