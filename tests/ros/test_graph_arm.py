@@ -14,7 +14,6 @@ hoop-report shows the capture (verdict, figure)."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -28,7 +27,6 @@ from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
 from hoop_core.arm.offline import arm_start
-from hoop_core.control.capture import CaptureConfig
 from hoop_core.report.capture import capture_verdict
 from hoop_sim.markers import ARM_ID
 
@@ -47,7 +45,7 @@ pytestmark = pytest.mark.slow
 
 def launch_offline(**options):
     """The offline arm loop from LAUNCH with the capture strategy, LAUNCH_DURATION."""
-    config = dataclasses.replace(SCENARIO.controller_config(), capture=CaptureConfig())
+    config = SCENARIO.controller_config()  # the arm's capture strategy (ARM_CAPTURE)
     return run_arm_closed_loop(SCENARIO, LAUNCH_DURATION,
                                start=arm_start(ArmSetup(SCENARIO), LAUNCH),
                                controller_config=config, **options)

@@ -73,7 +73,7 @@ def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
     """--plant talos_arm: both nodes run the arm scenario (its control rate for the whole
     graph, its hoop, spin and targets for the controller); bad combinations are refused
     naming the parameter."""
-    from hoop_core.arm.feasibility import ARM_SCENARIOS
+    from hoop_core.arm.feasibility import ARM_CAPTURE, ARM_SCENARIOS
 
     def settings_for(**options):
         values = dict(config=None, mode=None, real_time_factor=None, duration=None,
@@ -98,7 +98,9 @@ def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
     assert params["hoop_sim"]["plant"] == params["hoop_control"]["plant"] == "talos_arm"
     with pytest.raises(launch.LaunchError, match="parameter 'physics'"):
         settings_for(physics="mujoco")
-    assert control.cold_start is None and control.config.capture is None  # the orbit's
+    # the orbit: nothing to cold-start; the working law with the arm's capture strategy (on the
+    # orbit it is the law torque for torque, test_capture.py)
+    assert control.cold_start is None and control.config.capture == ARM_CAPTURE
 
 
 def test_arm_plant_from_a_launch_state_with_the_capture_strategy(tmp_path):
@@ -107,8 +109,8 @@ def test_arm_plant_from_a_launch_state_with_the_capture_strategy(tmp_path):
     orbit to hand over); --capture on gives it the capture strategy; a bad name is
     refused naming initial_state."""
     from hoop_core.arm.arm_mode import ArmSetup
+    from hoop_core.arm.feasibility import ARM_CAPTURE
     from hoop_core.arm.offline import arm_start
-    from hoop_core.control.capture import CaptureConfig
 
     def settings_for(**options):
         values = dict(config=None, mode=None, real_time_factor=None, duration=None,
@@ -127,9 +129,11 @@ def test_arm_plant_from_a_launch_state_with_the_capture_strategy(tmp_path):
     assert np.array_equal(sim.q0, q0) and np.array_equal(sim.nu0, nu0)
     assert (sim.q0[5:] == 0.0).all() and (sim.nu0[2:] == 0.0).all()  # the pole at rest
     assert params["hoop_control"]["cold_start"] is True and control.cold_start is not None
-    assert control.config.capture == CaptureConfig()
+    assert control.config.capture == ARM_CAPTURE
     _, settings = settings_for(init=init, capture="off")
     assert settings["hoop_control"].config.capture is None
+    _, settings = settings_for(init=init)  # the arm's working law: on by default
+    assert settings["hoop_control"].config.capture == ARM_CAPTURE
     with pytest.raises(launch.LaunchError, match="parameter 'initial_state'"):
         settings_for(init=["height=0.1"])
     with pytest.raises(launch.LaunchError, match="parameter 'initial_state'.*upper end"):

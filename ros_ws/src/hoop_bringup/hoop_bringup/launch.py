@@ -23,7 +23,8 @@ launch state (SPEC §8: the scenario's initial state with the overrides, the pol
 in its nominal pose, the arm at its nominal posture: hoop-offline --plant talos_arm
 --init's start); hoop_control then gets cold_start (its camera estimator is handed
 nothing, the orbit's state would be wrong: the pole is held until the estimate is good).
---capture on|off: hoop_control's capture strategy (ControllerConfig.capture).
+--capture on|off: hoop_control's capture strategy (ControllerConfig.capture; on the arm
+with the working law on unless --capture off, as hoop-offline --plant talos_arm).
 
 The run folder (default runs/<date>-<time>-<mode>/) receives the bag of every topic
 (bag/, MCAP rosbag2), the nodes' output (logs/<node>.log), params.yaml, summary.json (the
@@ -298,6 +299,10 @@ def apply_options(params: dict[str, dict[str, Any]], args: argparse.Namespace,
         params[CONTROL]["cold_start"] = True  # a launch state: no orbit to hand over
     if args.capture is not None:
         params[CONTROL]["capture"] = args.capture == "on"
+    elif sim.get("plant") == "talos_arm" and params[CONTROL].get("controller") == "default":
+        # the arm's working law carries the arm's capture strategy, as hoop-offline
+        # --plant talos_arm's and the offline arm loop's (on the orbit it is the law)
+        params[CONTROL]["capture"] = True
     if args.seed is not None:
         params[VISION]["seed"] = args.seed
     if args.estimator is not None:
@@ -505,7 +510,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--init", nargs="*", default=[], metavar="NAME=VALUE",
                         help="initial state overrides, as hoop-offline --init")
     parser.add_argument("--capture", choices=("on", "off"),
-                        help="hoop_control's capture strategy (docs/capture.md; default off)")
+                        help="hoop_control's capture strategy (docs/capture.md; default off, "
+                             "on for the arm's working law)")
     parser.add_argument("--config", type=Path, help="ROS params file with overrides")
     parser.add_argument("--out", type=Path, help="run folder (default runs/<date>-<time>-<mode>)")
     parser.add_argument("--real-time-factor", type=float,

@@ -107,6 +107,7 @@ from sensor_msgs.msg import JointState
 
 from hoop_control.arm_mode import ArmInputs
 from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
+from hoop_core.arm.feasibility import with_arm_capture
 from hoop_core.closed_loop import LoopTiming
 from hoop_core.control.capture import CaptureConfig
 from hoop_core.control.cold_start import ColdStartConfig
@@ -159,7 +160,8 @@ SPECS = (
               0.01, 3600.0),
     ParamSpec("capture", Parameter.Type.BOOL,
               "the capture strategy: reference governor and contact guard "
-              "(hoop_core.control.capture; false: the law alone)"),
+              "(hoop_core.control.capture), on the arm with its softer pole LQR until "
+              "captured (feasibility.ARM_CAPTURE); false: the law alone"),
     ParamSpec("cold_start", Parameter.Type.BOOL,
               "no hand-over to the camera estimator (plant talos_arm: otherwise the steady "
               "orbit's hoop state); the pole held at its first pose until the estimate is "
@@ -208,8 +210,9 @@ class ControlSettings:
                                else arm.scenario.gamma_dot_d)
         gamma_dot_d = values["gamma_dot_d"] or default_gamma_dot_d
         config = ControllerConfig.preset(values["controller"], gamma_dot_d, values["z_od"])
-        if values["capture"]:
-            config = dataclasses.replace(config, capture=CaptureConfig())
+        if values["capture"]:  # on the arm its own strategy, as the offline arm loop's
+            config = (dataclasses.replace(config, capture=CaptureConfig()) if arm is None
+                      else with_arm_capture(config))
         return cls(
             mode=values["mode"],
             model=HoopPoleModel(params, values["pole_dofs"]),

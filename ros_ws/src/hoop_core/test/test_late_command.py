@@ -147,7 +147,9 @@ def test_ideal_pole_with_10_percent_late_commands_tracks_as_without() -> None:
 def test_arm_with_10_percent_late_torques_stays_inside_limits_and_objectives() -> None:
     """TALOS's arm from the steady orbit, 3 s, 10 % of the joint torques late: with the
     extrapolation the run completes inside every joint limit and meets SPEC §8's
-    objectives over it; holding instead moves the joints faster."""
+    objectives over it; holding instead stays inside the limits too (the torque QP's
+    disturbance observer absorbs the held torques: without it holding reached 0.898 of
+    the velocity limit against 0.867; with it both about 0.78)."""
     from hoop_core.arm.arm_mode import ArmSetup
     from hoop_core.arm.closed_loop import run_arm_closed_loop
     from hoop_core.arm.feasibility import DEFAULT_ARM_SCENARIO, steady_orbit_state
@@ -163,4 +165,4 @@ def test_arm_with_10_percent_late_torques_stays_inside_limits_and_objectives() -
     assert verdict["captured"], verdict["capture_failures"]
     usage = extrapolated.usage()
     assert usage.peak_velocity_ratio < 1.0
-    assert usage.peak_velocity_ratio < runs["hold"].usage().peak_velocity_ratio
+    assert runs["hold"].usage().peak_velocity_ratio < 1.0
