@@ -10,7 +10,7 @@
     gamma_dot_d: 0.0            # rad/s; 0 = the paper's 4 pi r_p / l_h
     z_od: 0.3                   # m
     input_timeout: 10.0         # s (wall), lockstep: wait for a missing input of a tick
-    hold_after: 0.2             # s: safe hold (pole still, hoop released) once the hoop estimate (camera) or, realtime, the pole state is stale this long
+    hold_after: 0.2             # s: safe hold (pole still, hoop released) once, realtime, the pole state or the truth samples' estimate is stale this long (camera: the degraded reaction, 3 s)
     # Start-up handshake: subscribe to the states only once the commands reach hoop_sim
     # and the recorder, and the estimate the recorder.
     wait_for_subscribers: "/pole/effort_cmd:2 /hoop/contact_state:1"

@@ -12,12 +12,17 @@ standard deviations of q_c (camera), header.frame_id "stale" while the camera es
 is stale; not published before the first estimate).
 
 Per tick, the control tick of the offline loop (hoop_core.control.tick.ControlTick): the
-estimator predicts from the previous tick (v_p, and u for the camera's trapezoid), takes
+estimator predicts from the previous tick (v_p, and u for the camera's prediction), takes
 the hoop inputs due by tick k (the sample of a vision instant, or the frames with
 exposure + latency <= t_k); u_k = HoopController.step(k T, estimate + measured pole
 state), u_k = 0 while there is no estimate yet (the first frame is late by the latency,
 and the camera's estimate waits for its rates: the second frame, or from tick 0 on the
-arm, handed the orbit's state), the safe hold once the inputs have gone stale.
+arm, handed the orbit's state), the safe hold once the inputs have gone stale. With
+the camera the tick reacts to a degraded estimate (hoop_core.control.degraded: the
+estimate's flag; degraded for longer than its hold_after, 3 s, the node stops with
+"safe hold: ..." as the offline loop does), and the estimate's own stale rule waits as
+long (a burst of lost frames is the degraded rule's to judge, not hold_after's);
+hold_after then bounds the pole states' silence (realtime).
 
 Modes:
 - lockstep: message-driven. Tick k is computed as soon as its joint state and the hoop
@@ -102,6 +107,7 @@ from hoop_core.control.controller import (
     HoopController,
     paper_gamma_dot_d,
 )
+from hoop_core.control.degraded import DegradedReaction
 from hoop_core.control.tick import ControlTick, stop_message
 from hoop_core.estimation.camera_estimator import HoopEstimate
 from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
@@ -145,7 +151,8 @@ SPECS = (
               0.01, 3600.0),
     ParamSpec("hold_after", Parameter.Type.DOUBLE,
               "safe hold (pole held still, hoop released) once the hoop estimate has been "
-              "stale, or (realtime) no new pole state has come, for this long", "s",
+              "stale (truth_samples; camera: at least the degraded reaction's 3 s), or "
+              "(realtime) no new pole state has come, for this long", "s",
               0.01, 3600.0),
 )
 
@@ -212,8 +219,13 @@ class ControlNode(GraphNode):
         self.estimator = make_estimator(s.estimator, self.model, s.control_period,
                                         s.ticks_per_frame, s.latency,
                                         None if s.arm is None else s.arm.orbit_prior())
+        # The camera's estimate is judged by the degraded reaction (module docstring).
+        reaction = (DegradedReaction(s.config.backstepping) if s.estimator == "camera"
+                    else None)
         self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
-                                self.estimator, s.control_period, s.hold_after)
+                                self.estimator, s.control_period,
+                                s.hold_after if reaction is None
+                                else max(s.hold_after, reaction.policy.hold_after), reaction)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)

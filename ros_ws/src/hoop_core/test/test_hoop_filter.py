@@ -17,6 +17,7 @@ from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.estimation.camera_replay import contact_error, replay_camera
 from hoop_core.estimation.hoop_filter import HoopFilter, HoopFilterConfig
+from hoop_core.estimation.hoop_propagator import contact_rates
 from hoop_core.estimation.inverse_kinematics import (
     ANGLE_INDICES,
     contact_from_hoop_pose,
@@ -268,7 +269,7 @@ def test_first_measurement_initializes_in_the_past() -> None:
 
 def test_a_prior_initializes_the_filter_and_counts_as_fused() -> None:
     """initialize: the prior is the estimate at its time (age 0, not stale), a frame of
-    that instant updates it, a callable hoop acceleration is evaluated per propagation,
+    that instant updates it, a hoop motion is evaluated per propagation,
     lazily (once the state is read, from the start it then has); bad priors and a prior
     after a measurement are refused."""
     f = HoopFilter(PARAMS)
@@ -283,7 +284,21 @@ def test_a_prior_initializes_the_filter_and_counts_as_fused() -> None:
     assert f.initialized and not f.stale and f.age_of_last_measurement == 0.0
     np.testing.assert_array_equal(f.state, x)
     starts = []
-    f.predict(0.0, T, lambda state, dt: starts.append((state.copy(), dt)) or np.zeros(2))
+
+    class Coast:  # a HoopMotion: zero hoop acceleration, each start recorded
+        def end(self, state: np.ndarray, dt: float) -> np.ndarray:
+            starts.append((state.copy(), dt))
+            rates = contact_rates(state[1], state[4], state[5], state[6], PARAMS.l_h,
+                                  PARAMS.r_p)
+            return state + dt * np.concatenate([rates, np.zeros(2)])
+
+        def acceleration(self, state: np.ndarray) -> np.ndarray:
+            return np.zeros(2)
+
+        def after(self, lead: float) -> Coast:
+            return self
+
+    f.predict(0.0, T, Coast())
     assert not starts  # nothing read yet
     predicted = f.state
     assert len(starts) == 1 and np.array_equal(starts[0][0], x) and starts[0][1] == T

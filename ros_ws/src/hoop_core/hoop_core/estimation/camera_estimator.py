@@ -12,7 +12,7 @@ by the camera, or PnP failed), which still tells the estimator not to wait for i
 
 Per tick k (hoop_control's camera mode, hoop_core.closed_loop's camera estimator):
 1. advance(k, v_p, command): the filter predicted to t_k under the previous tick's input
-   u (the model's hoop acceleration under u held: a trapezoid over the period), or its
+   u (the model's hoop motion under u held, `hoop_motion.HeldInputMotion`), or its
    commanded v_p without a command;
 2. pole(k, q_p): the measured pole coordinates of tick k (kept for the history);
 3. lockstep only: wait while awaited(k) lists frames due by k not yet received;
@@ -65,8 +65,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hoop_core.estimation.hoop_filter import HoopAcceleration, HoopFilter, HoopFilterConfig
-from hoop_core.estimation.hoop_propagator import HoopStatePropagator
+from hoop_core.estimation.hoop_filter import HoopFilter, HoopFilterConfig
+from hoop_core.estimation.hoop_motion import HeldInputMotion
 from hoop_core.estimation.inverse_kinematics import ContactMeasurement, contact_measurement
 from hoop_core.kinematics import pole_pose
 from hoop_core.model import HoopPoleModel
@@ -74,12 +74,12 @@ from hoop_core.model import HoopPoleModel
 _TICK_EPS = 1e-9  # latency / T within this of a whole number counts as that number
 
 Pose = tuple[np.ndarray, np.ndarray, np.ndarray]  # (R_wh, o_h, covariance (6, 6))
-# The filter's tuning with the trapezoid prediction (advance with the command): its
-# hoop acceleration is right to second order, so the process noise is 5x below
-# HoopFilterConfig's (tuned for v_p alone). Paper scenario, 0.5 px, 10 ms, 30 s closed
-# loop: |gamma_dot - gamma_dot_d| <= 8.9e-3 rad/s with the default noise, 6.5e-3 with
-# this one (the truth-sample loop's figure).
-FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.01, 0.1), gate_when_stale=True,
+# The filter's tuning with the held-input motion (advance with the command, `hoop_motion`):
+# on the model's plant its prediction is 1e-8 rad/s off per tick, so the process noise
+# covers what the loop's model cannot know (issue #18; docs/vision.md, "The
+# prediction"): 0.001 / 0.01 rad/s^2/sqrt(Hz) on (gamma_dd, psi_dd), 10x below the
+# trapezoid's 0.01 / 0.1 (which had to cover its 0.029 rad/s^2 bias on psi_dd).
+FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.001, 0.01), gate_when_stale=True,
                                  acceleration_jacobian=True)
 # [rad/s]: the estimate is handed to the controller once the standard deviations of
 # (gamma_dot, psi_dot) are both below these (module docstring, "Start").
@@ -212,7 +212,6 @@ class CameraHoopEstimator:
         self._newest_seen = -1
         self._last_update: int | None = None  # the last exposure given to the filter
         self._poles: dict[int, np.ndarray] = {}
-        self._propagator = HoopStatePropagator(self.model.params)  # the trapezoid's end
         self._pole_state: tuple[np.ndarray, np.ndarray] | None = None  # the last command's
         self._ready = False  # the rates are known (latched)
         self._degraded = False
@@ -226,15 +225,13 @@ class CameraHoopEstimator:
         acceleration v_p [rad/s^2]; the first call sets the start (and the prior).
 
         command = (u, q_p, qp_dot): the previous tick's input u (held) and the measured
-        pole state at tick k. The filter then predicts under the mean of the model's
-        hoop accelerations under u at the start of the period (the filter's state, the
-        previous command's pole state, or this one's for the first) and at its end (the
-        hoop state predicted under the first, this pole state): with u held over the
-        period the true acceleration drifts away from the commanded one, and the
-        trapezoid follows it to second order. It is a function of the period's starting
-        state (`HoopAcceleration`), evaluated again when a late frame changes that
-        state; it is also right while the loop holds u = 0 (v_p = 0 is then no
-        acceleration of the hoop's).
+        pole state at tick k. The filter then predicts with the model's hoop motion under
+        u held (`HeldInputMotion`: RK4, the pole between the previous command's measured
+        state, or this one's for the first, and this one): with u held over the period
+        the true acceleration drifts away from the commanded one, and the motion follows
+        it. It is a function of the period's starting state, evaluated again when a
+        late frame changes that state; it is also right while the loop holds u = 0
+        (v_p = 0 is then no acceleration of the hoop's).
         """
         if self._tick is None:
             self._begin(k)
@@ -248,12 +245,12 @@ class CameraHoopEstimator:
             return
         T = self.control_period
         dt = (k - self._tick) * T
-        acceleration: np.ndarray | HoopAcceleration = np.asarray(v_p, dtype=float)
+        acceleration: np.ndarray | HeldInputMotion = np.asarray(v_p, dtype=float)
         if command is not None:
             u, q_p, qp_dot = (np.asarray(c, dtype=float).copy() for c in command)
             start = self._pole_state or (q_p, qp_dot)
             self._pole_state = (q_p, qp_dot)
-            acceleration = self._trapezoid(u, start, (q_p, qp_dot))
+            acceleration = HeldInputMotion(self.model, u, start, (q_p, qp_dot), dt)
         self.filter.predict(self._tick * T, dt, acceleration)
         if self._candidate is not None:
             try:
@@ -262,23 +259,6 @@ class CameraHoopEstimator:
             except (ValueError, np.linalg.LinAlgError):
                 self._candidate = None  # its prediction diverged: no track to re-acquire
         self._tick = k
-
-    def _trapezoid(self, u: np.ndarray, start: tuple[np.ndarray, np.ndarray],
-                   end: tuple[np.ndarray, np.ndarray]) -> HoopAcceleration:
-        """The mean hoop acceleration over a period under u held, from the pole states
-        (q_p, qp_dot) at its start and end (`advance`)."""
-        model, propagator = self.model, self._propagator
-
-        def mean(x: np.ndarray, dt: float) -> np.ndarray:
-            a_start = model.forward_dynamics(np.concatenate([x[:5], start[0]]),
-                                             np.concatenate([x[5:], start[1]]), u)[:2]
-            propagator.correct(x[:5], x[5:])
-            propagator.predict(dt, a_start)
-            a_end = model.forward_dynamics(np.concatenate([propagator.q_c, end[0]]),
-                                           np.concatenate([propagator.nu_h, end[1]]), u)[:2]
-            return 0.5 * (a_start + a_end)
-
-        return mean
 
     def _begin(self, k: int) -> None:
         """The first tick is k: frames are expected from the first vision tick on."""

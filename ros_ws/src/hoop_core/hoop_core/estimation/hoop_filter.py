@@ -3,15 +3,15 @@
 State x = [gamma, psi, z_o, theta, phi, gamma_dot, psi_dot] [rad, rad, m, rad, rad, rad/s,
 rad/s] (q_c then nu_h, SPEC §1 order), gamma and theta unwrapped (continuous).
 
-Process model (the interim estimator's, `HoopStatePropagator`): over a control period a
-hoop acceleration qh_dd = v_p is held, (z_o, theta, phi) follow the rolling
-constraints (3)-(5); the mean is integrated by RK4. v_p is the commanded one, or a
-function of the period's starting state (`HoopAcceleration`: e.g. the model's hoop
-acceleration under the applied input, evaluated again whenever a late measurement
-changes that state). The true hoop acceleration differs from it (zero-order hold of u
-within the period, estimation errors in the loop): white
-noise of spectral density accel_noise_density^2 on (gamma_dd, psi_dd) covers it, and
-coordinate_noise_density^2 on the five coordinate rates any other model error. The
+Process model: over a control period either a hoop acceleration qh_dd = v_p is held
+(the commanded one; (z_o, theta, phi) follow the rolling constraints (3)-(5), the mean
+integrated by RK4: the interim estimator's `HoopStatePropagator`), or the period's
+`HoopMotion` gives the state at its end as a function of the state at its start (the
+camera estimator's: the model under the input u actually held,
+`hoop_motion.HeldInputMotion`), evaluated again whenever a late measurement changes
+that state. What the model misses (estimation errors of the pole's state, a plant that
+differs from the model): white noise of spectral density accel_noise_density^2 on
+(gamma_dd, psi_dd), and coordinate_noise_density^2 on the five coordinate rates. The
 covariance follows the linearization A = d f / d x: F = I + A dt + (A dt)^2 / 2 and
 Q = Qc dt + (A Qc + Qc A^T) dt^2 / 2 + A Qc A^T dt^3 / 3.
 
@@ -31,8 +31,8 @@ before anyone read it is never computed.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy.stats import chi2
@@ -47,8 +47,20 @@ _ANGLES = list(ANGLE_INDICES)
 # Forward-difference steps of the hoop acceleration's Jacobian [rad, m, rad/s]: about
 # sqrt(machine epsilon) times the state's scale (1 rad, 0.3 m, 1 rad/s).
 _JACOBIAN_STEPS = (1e-7, 1e-7, 3e-8, 1e-7, 1e-7, 1e-7, 1e-7)
-# The mean hoop acceleration [rad/s^2] (2,) over a period of dt [s] from the state x (7,).
-HoopAcceleration = Callable[[np.ndarray, float], np.ndarray]
+
+
+class HoopMotion(Protocol):
+    """The hoop's motion over a control period as a function of the state at its start
+    (`hoop_motion.HeldInputMotion`)."""
+
+    def end(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """The state (7,) dt [s] after the state x (7,) at the start."""
+
+    def acceleration(self, x: np.ndarray) -> np.ndarray:
+        """qh_dd [rad/s^2] (2,) at the state x (7,) at the start."""
+
+    def after(self, lead: float) -> HoopMotion:
+        """The same motion from lead [s] later in the period."""
 
 
 @dataclass(frozen=True)
@@ -65,9 +77,9 @@ class HoopFilterConfig:
     squared (chi-square, 5 degrees of freedom) above which a measurement is rejected as
     an outlier (None: no gating); gate_when_stale: gate a stale filter too (else a stale
     filter takes any measurement; the camera estimator's re-acquisition rule needs the
-    gate on, issue #18); acceleration_jacobian: with a `HoopAcceleration`, the
-    covariance's linearization includes its dependence on the state (forward
-    differences, 7 more evaluations per propagation): the error of the model's
+    gate on, issue #18); acceleration_jacobian: with a `HoopMotion`, the covariance's
+    linearization includes the dependence of its hoop acceleration on the state
+    (forward differences, 7 more evaluations per propagation): the error of the model's
     acceleration at a wrong state grows the prediction's error, which matters over a
     run of lost frames (docs/vision.md, "Bursts").
     """
@@ -108,7 +120,7 @@ class _Node:
     t: float
     x: np.ndarray | None
     P: np.ndarray | None
-    v_p: np.ndarray | HoopAcceleration | None = None
+    v_p: np.ndarray | HoopMotion | None = None
     dt: float | None = None
 
 
@@ -183,13 +195,17 @@ class HoopFilter:
         return self.age_of_last_measurement > c.stale_after_frames * c.frame_period + _STAMP_EPS
 
     # ---- process model -------------------------------------------------------------
-    def _step(self, x: np.ndarray, P: np.ndarray, v_p: np.ndarray, dt: float,
-              jacobian: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(x, P) propagated by dt [s] under v_p held; jacobian (2, 7): d v_p / d x when
-        v_p depends on the state (None: it does not)."""
-        prop = self._propagator
-        prop.correct(x[:5], x[5:])
-        prop.predict(dt, v_p)
+    def _step(self, x: np.ndarray, P: np.ndarray, v_p: np.ndarray | None, dt: float,
+              jacobian: np.ndarray | None = None, x_end: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """(x, P) propagated by dt [s]: the mean under v_p held, or x_end when given (a
+        `HoopMotion`'s); jacobian (2, 7): d qh_dd / d x when the hoop acceleration depends
+        on the state (None: it does not)."""
+        if x_end is None:
+            prop = self._propagator
+            prop.correct(x[:5], x[5:])
+            prop.predict(dt, v_p)
+            x_end = np.concatenate([prop.q_c, prop.nu_h])
         l_h, r_p = self.params.l_h, self.params.r_p
         psi, phi, gamma_dot = x[1], x[4], x[5]
         A = np.zeros((7, 7))
@@ -204,23 +220,25 @@ class HoopFilter:
         AQ = A @ self._qc
         Q = self._qc * dt + (AQ + AQ.T) * (0.5 * dt**2) + AQ @ A.T * (dt**3 / 3.0)
         P_new = F @ P @ F.T + Q
-        return np.concatenate([prop.q_c, prop.nu_h]), 0.5 * (P_new + P_new.T)
+        return x_end, 0.5 * (P_new + P_new.T)
 
     def _propagate(self, node: _Node, dt: float) -> tuple[np.ndarray | None, np.ndarray | None]:
         """The estimate dt [s] after `node` under its input (None before initialization)."""
         if node.x is None:
             return None, None
-        v_p, jacobian = node.v_p, None
-        if callable(v_p):
-            acceleration = v_p
-            v_p = check_vector(acceleration(node.x, dt), 2, "hoop acceleration")
-            if self.config.acceleration_jacobian:
-                jacobian = np.empty((2, 7))
-                for j, h in enumerate(_JACOBIAN_STEPS):
-                    x = node.x.copy()
-                    x[j] += h
-                    jacobian[:, j] = (acceleration(x, dt) - v_p) / h
-        return self._step(node.x, node.P, v_p, dt, jacobian)
+        motion = node.v_p
+        if isinstance(motion, np.ndarray):
+            return self._step(node.x, node.P, motion, dt)
+        x_end = check_vector(motion.end(node.x, dt), 7, "hoop motion's end state")
+        jacobian = None
+        if self.config.acceleration_jacobian:
+            a = motion.acceleration(node.x)
+            jacobian = np.empty((2, 7))
+            for j, h in enumerate(_JACOBIAN_STEPS):
+                x = node.x.copy()
+                x[j] += h
+                jacobian[:, j] = (motion.acceleration(x) - a) / h
+        return self._step(node.x, node.P, None, dt, jacobian, x_end)
 
     def _settle(self, last: int) -> None:
         """Compute the estimates of the nodes up to index `last` that are not."""
@@ -255,11 +273,12 @@ class HoopFilter:
         self._initialized = True
         self._last_accepted = t
 
-    def predict(self, t: float, dt: float, v_p: np.ndarray | HoopAcceleration) -> None:
+    def predict(self, t: float, dt: float, v_p: np.ndarray | HoopMotion) -> None:
         """Propagate from the filter time t [s] to t + dt [s] under the hoop acceleration
-        v_p = qh_dd [rad/s^2] (2,) held over the period: the commanded one, or a
-        `HoopAcceleration` of the period's starting state (evaluated at every
-        propagation of the period; a split period gives each part its own dt).
+        v_p = qh_dd [rad/s^2] (2,) held over the period (the commanded one), or a
+        `HoopMotion` of the period's starting state (evaluated at every propagation of
+        the period; a period split at a measurement's stamp continues it `after` the
+        split).
 
         Calls must chain: t is the time reached by the previous call (any t for the
         first). ValueError on non-finite or mis-sized inputs, dt <= 0, or a broken chain.
@@ -268,7 +287,7 @@ class HoopFilter:
             raise ValueError(f"t must be finite, got {t}")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be positive, got {dt}")
-        if not callable(v_p):
+        if not hasattr(v_p, "end"):
             v_p = check_vector(v_p, 2, "v_p").copy()
         if not self._nodes:
             self._start(t)
@@ -385,7 +404,8 @@ class HoopFilter:
         if abs(node.t - t) <= _STAMP_EPS:
             return i
         lead = t - node.t
-        split = _Node(t, *self._propagate(node, lead), v_p=node.v_p, dt=node.dt - lead)
+        rest = node.v_p if isinstance(node.v_p, np.ndarray) else node.v_p.after(lead)
+        split = _Node(t, *self._propagate(node, lead), v_p=rest, dt=node.dt - lead)
         node.dt = lead
         self._nodes.insert(i + 1, split)
         self._current = i + 2

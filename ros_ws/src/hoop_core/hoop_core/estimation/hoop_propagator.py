@@ -16,7 +16,7 @@ from hoop_core.model import check_vector
 from hoop_core.params import Params
 
 
-def _contact_rates(psi: float, phi: float, gamma_dot: float, psi_dot: float, l_h: float,
+def contact_rates(psi: float, phi: float, gamma_dot: float, psi_dot: float, l_h: float,
                    r_p: float) -> tuple[float, float, float, float, float]:
     """[gamma, psi, z_o, theta, phi]_dot from the hoop rates and the constraints (3)-(5)
     (which depend on q_c only through psi and phi)."""
@@ -59,10 +59,10 @@ class HoopStatePropagator:
         h = 0.5 * dt
         v_mid = (v[0] + h * a[0], v[1] + h * a[1])
         v_end = (v[0] + dt * a[0], v[1] + dt * a[1])
-        k1 = _contact_rates(q[1], q[4], v[0], v[1], l_h, r_p)
-        k2 = _contact_rates(q[1] + h * k1[1], q[4] + h * k1[4], *v_mid, l_h, r_p)
-        k3 = _contact_rates(q[1] + h * k2[1], q[4] + h * k2[4], *v_mid, l_h, r_p)
-        k4 = _contact_rates(q[1] + dt * k3[1], q[4] + dt * k3[4], *v_end, l_h, r_p)
+        k1 = contact_rates(q[1], q[4], v[0], v[1], l_h, r_p)
+        k2 = contact_rates(q[1] + h * k1[1], q[4] + h * k1[4], *v_mid, l_h, r_p)
+        k3 = contact_rates(q[1] + h * k2[1], q[4] + h * k2[4], *v_mid, l_h, r_p)
+        k4 = contact_rates(q[1] + dt * k3[1], q[4] + dt * k3[4], *v_end, l_h, r_p)
         w = dt / 6.0
         self.q_c = np.array([x + w * (r1 + 2.0 * (r2 + r3) + r4)
                              for x, r1, r2, r3, r4 in zip(q, k1, k2, k3, k4, strict=True)])

@@ -10,7 +10,9 @@ SPEC §7.5 used by the camera study, `hoop_core.sweep.criteria`) and optionally 
 
 Names (`NAMES`, `is_known_name`): the initial-state names of `hoop-offline --init`
 (`hoop_core.scenario.state_names` of the xy_rxry model); the camera's `pixel_noise` [px],
-`latency` [s], `drop_rate` (`hoop_core.vision.sensor.CameraConfig`); `late_command_rate`
+`latency` [s], `drop_rate`, and the burst losses `burst_mean` [s], `burst_fraction`,
+`blackout_start` [s], `blackout_duration` [s] (`hoop_core.vision.sensor.CameraConfig`,
+`hoop_core.vision.occlusion`); `late_command_rate`
 (fraction of ticks whose command comes late, `hoop_core.sweep.late`); `plant.<name>`, a
 physical parameter of the plant only (`PLANT_NAMES`: `m_h` [kg], `l_h` [m], `r_h` [m],
 `pole_mass` [kg]: the ideal plant's apparent pole m_p, the arm's real pole; `friction`:
@@ -39,7 +41,8 @@ from hoop_core.vision.sensor import CameraConfig
 
 PLANTS = ("ideal", "talos_arm")
 PHYSICS = ("model", "mujoco")
-CAMERA_NAMES = ("pixel_noise", "latency", "drop_rate")
+CAMERA_NAMES = ("pixel_noise", "latency", "drop_rate", "burst_mean", "burst_fraction",
+                "blackout_start", "blackout_duration")
 LATE_NAME = "late_command_rate"
 PLANT_NAMES = ("m_h", "l_h", "r_h", "pole_mass", "friction")
 KINDS = ("uniform", "normal", "choice")
@@ -73,7 +76,9 @@ def check_value(name: str, value: float) -> None:
     rates in [0, 1]; plant parameters positive and what `Params` accepts)."""
     if name in CAMERA_NAMES:
         try:
-            CameraConfig(**{name: value}).emulator(Params.paper())
+            camera = CameraConfig(**{name: value})
+            camera.emulator(Params.paper())
+            camera.occlusion()
         except ValueError as error:
             raise ValueError(f"{name} = {value}: {error}") from None
     elif name == LATE_NAME:

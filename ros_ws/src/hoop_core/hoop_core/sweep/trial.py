@@ -8,7 +8,8 @@ commands. The row does not depend on the process, backend or order of the trials
 
 The loop is built as `hoop-offline` builds it on the ideal pole (`hoop_core.offline`:
 Table I, the `default` controller for gamma_dot_d = 4 pi r_p / l_h and z_od = 0.3 m,
-`LoopTiming()`, `hoop_core.closed_loop.run_closed_loop`), and as
+`LoopTiming()`, `hoop_core.closed_loop.run_closed_loop`, on the camera with the
+degraded reaction, `hoop_core.control.degraded`), and as
 `hoop_core.arm.closed_loop.run_arm_closed_loop` builds it on TALOS's arm (scenario
 `spin1.5_lh045`, near-top grasp, 0.5 kg pole; the camera estimator handed the start's
 hoop state). The start: SPEC §4's initial state with the spec's initial-state names
@@ -48,6 +49,7 @@ import numpy as np
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
+from hoop_core.control.degraded import DegradedReaction
 from hoop_core.estimation.loop_estimators import estimation_summary, make_loop_estimator
 from hoop_core.integrate import Trajectory
 from hoop_core.late_command import LateCommandPlant
@@ -152,8 +154,12 @@ def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
                             else ContactWorldConfig(friction=friction))
     if rate > 0.0:  # SPEC §9: the previous command held on a late tick
         plant = LateCommandPlant(plant, rate, d.late_seed, LATE_POLICY)
+    # The camera's estimate is judged by the degraded reaction (hoop-offline's default).
+    reaction = (DegradedReaction(controller.config.backstepping)
+                if spec.estimator == "camera" else None)
     run = run_closed_loop(plant, controller, q0, nu0, spec.duration, timing,
-                          estimator=estimator, record_contact=spec.physics == "model")
+                          estimator=estimator, record_contact=spec.physics == "model",
+                          reaction=reaction)
     summary = summarize(run, true, "xy_rxry", gamma_dot_d, Z_OD, math.nan)
     summary["late_commands"] = getattr(plant, "late_ticks", 0)
     if spec.estimator == "camera":

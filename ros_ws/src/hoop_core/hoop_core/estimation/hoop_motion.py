@@ -1,0 +1,84 @@
+"""The hoop's motion over one control period under the input u held (issue #18): what the
+camera filter predicts with (`hoop_filter.HoopFilter.predict`).
+
+Over a period [0, h] the pole input u [N, N m] is held and the pole's measured states
+(q_p, qp_dot) at both ends are known. The hoop state x = [q_c; nu_h] then follows the
+model's hoop rows, (1)-(2) solved for qh_dd under u (`HoopPoleModel.forward_dynamics`)
+with the pole's state along the period interpolated by the cubic Hermite polynomial
+of its two measured ends, and (z_o, theta, phi) the rolling constraints (3)-(5). One
+classical Runge-Kutta 4 step integrates it.
+
+Why (docs/vision.md, "The prediction"): the former prediction held the mean of the
+hoop accelerations at the period's two ends (a trapezoid). Along the paper's orbit the
+hoop turns 0.063 rad per tick under a pole force fixed in the world, so the
+acceleration's curvature over the period is of one sign and the trapezoid's error
+(h^2 / 12 times it) is a bias: +0.029 rad/s^2 on psi_dd (1.45e-4 rad/s per tick,
+RMS 1.46e-4), which the filter could only cover with a large process noise. The RK4
+step is 1.4e-8 rad/s per tick off the plant (its Dormand-Prince step), 10^4 times less.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from hoop_core.estimation.hoop_propagator import contact_rates
+from hoop_core.model import HoopPoleModel
+
+PoleState = tuple[np.ndarray, np.ndarray]  # (q_p [m, rad], qp_dot [m/s, rad/s])
+
+
+def hermite_pole_state(start: PoleState, end: PoleState, period: float, s: float
+                       ) -> PoleState:
+    """The pole's state at time s [s] into a period of `period` [s] from its states at
+    the start and the end: the cubic Hermite interpolation of q_p and its derivative."""
+    (q0, v0), (q1, v1) = start, end
+    tau = s / period
+    h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
+    h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
+    d00, d10 = (6 * tau**2 - 6 * tau) / period, 3 * tau**2 - 4 * tau + 1
+    d01, d11 = (-6 * tau**2 + 6 * tau) / period, 3 * tau**2 - 2 * tau
+    q = h00 * q0 + h10 * period * v0 + h01 * q1 + h11 * period * v1
+    v = d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1
+    return q, v
+
+
+@dataclass(frozen=True)
+class HeldInputMotion:
+    """The hoop's motion (module docstring) over the period [0, period] [s] under u held,
+    with the pole's measured states at its start and end; `offset` [s]: where in the
+    period this motion starts (a period split at a measurement's stamp)."""
+
+    model: HoopPoleModel
+    u: np.ndarray
+    start: PoleState
+    end_pole: PoleState
+    period: float
+    offset: float = 0.0
+
+    def _pole(self, s: float) -> PoleState:
+        return hermite_pole_state(self.start, self.end_pole, self.period, self.offset + s)
+
+    def _rates(self, x: np.ndarray, s: float) -> np.ndarray:
+        q_p, qp_dot = self._pole(s)
+        a = self.model.forward_dynamics(np.concatenate([x[:5], q_p]),
+                                        np.concatenate([x[5:], qp_dot]), self.u)[:2]
+        p = self.model.params
+        return np.array([*contact_rates(x[1], x[4], x[5], x[6], p.l_h, p.r_p), *a])
+
+    def acceleration(self, x: np.ndarray) -> np.ndarray:
+        """qh_dd [rad/s^2] (2,) at the hoop state x (7,) at this motion's start."""
+        return self._rates(x, 0.0)[5:]
+
+    def end(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """The hoop state dt [s] after the state x (7,) at this motion's start (RK4)."""
+        k1 = self._rates(x, 0.0)
+        k2 = self._rates(x + 0.5 * dt * k1, 0.5 * dt)
+        k3 = self._rates(x + 0.5 * dt * k2, 0.5 * dt)
+        k4 = self._rates(x + dt * k3, dt)
+        return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+    def after(self, lead: float) -> HeldInputMotion:
+        """The same motion from `lead` [s] later in the period."""
+        return replace(self, offset=self.offset + lead)
