@@ -77,9 +77,12 @@ Pose = tuple[np.ndarray, np.ndarray, np.ndarray]  # (R_wh, o_h, covariance (6, 6
 # The filter's tuning with the held-input motion (advance with the command, `hoop_motion`):
 # on the model's plant its prediction is 1e-8 rad/s off per tick, so the process noise
 # covers what the loop's model cannot know (issue #18; docs/vision.md, "The
-# prediction"): 0.001 / 0.01 rad/s^2/sqrt(Hz) on (gamma_dd, psi_dd), 10x below the
-# trapezoid's 0.01 / 0.1 (which had to cover its 0.029 rad/s^2 bias on psi_dd).
-FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.001, 0.01), gate_when_stale=True,
+# prediction"): 3e-4 / 1e-3 rad/s^2/sqrt(Hz) on (gamma_dd, psi_dd), 30x / 100x below the
+# trapezoid's 0.01 / 0.1 (which had to cover its 0.029 rad/s^2 bias on psi_dd). At 3 px
+# the estimate is then consistent (RMS errors below the claimed deviations) and the
+# errors of z_o and phi, which the law turns into psi by k_xi1 / k_xi3 and k_xi2 / k_xi3,
+# are 2.4x and 7x lower (docs/vision.md).
+FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.0003, 0.001), gate_when_stale=True,
                                  acceleration_jacobian=True)
 # [rad/s]: the estimate is handed to the controller once the standard deviations of
 # (gamma_dot, psi_dot) are both below these (module docstring, "Start").
