@@ -107,7 +107,7 @@ from hoop_core.control.controller import (
     HoopController,
     paper_gamma_dot_d,
 )
-from hoop_core.control.degraded import DegradedReaction
+from hoop_core.control.degraded import tick_policy
 from hoop_core.control.tick import ControlTick, stop_message
 from hoop_core.estimation.camera_estimator import HoopEstimate
 from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
@@ -220,12 +220,9 @@ class ControlNode(GraphNode):
                                         s.ticks_per_frame, s.latency,
                                         None if s.arm is None else s.arm.orbit_prior())
         # The camera's estimate is judged by the degraded reaction (module docstring).
-        reaction = (DegradedReaction(s.config.backstepping) if s.estimator == "camera"
-                    else None)
+        stale_hold, reaction = tick_policy(s.estimator, s.config.backstepping, s.hold_after)
         self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
-                                self.estimator, s.control_period,
-                                s.hold_after if reaction is None
-                                else max(s.hold_after, reaction.policy.hold_after), reaction)
+                                self.estimator, s.control_period, stale_hold, reaction)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)

@@ -92,3 +92,18 @@ class DegradedReaction:
             step = math.inf if p.recovery == 0.0 else (1.0 - p.gain_scale) * dt / p.recovery
             self.scale = min(1.0, self.scale + step)
         return self.nominal if self.scale == 1.0 else scaled_gains(self.nominal, self.scale)
+
+
+def tick_policy(estimator: str, nominal: BacksteppingGains, hold_after: float
+                ) -> tuple[float, DegradedReaction | None]:
+    """What the control tick judges an estimator's estimate by (hoop_control's choice):
+    (the stale estimate's hold_after [s], the reaction). The camera's estimate carries
+    its uncertainty, so the degraded reaction judges it and its stale rule waits at
+    least as long as the reaction's hold (a burst of lost frames, 250 ms on average, is
+    no reason for the safe hold while the estimate is good); any other estimator's is
+    held once stale for hold_after, without a reaction."""
+    if estimator != "camera":
+        return hold_after, None
+    reaction = DegradedReaction(nominal)
+    return max(hold_after, reaction.policy.hold_after), reaction
+
