@@ -10,7 +10,15 @@ over the last 10 s |gamma_dot - gamma_dot_d| <= 0.01 rad/s, |z_o - z_od| <= 2 mm
 - blackout: one 1 s outage starting at a time drawn uniformly in [1, 28] s from the seed
   (numpy default_rng((seed, 1))), so that it can fall in the spin-up or in the last 10 s.
 
-Everything else is the default camera (0.5 px, 10 ms latency, no drops). Each run's
+Everything else is the default camera (0.5 px, 10 ms latency, no drops).
+
+`--plant arm`: TALOS's arm in its default scenario (`spin1.5_lh045`, near-top grasp,
+0.5 kg pole) on the camera instead, started on the scenario's steady orbit with the
+camera estimator handed the orbit's hoop state (`run_arm_closed_loop`'s default: the
+capture from a launch is the capture issue's), judged by SPEC §8's captured criteria
+(`capture_verdict`: completed, the last 5 s within 5 mm, 0.02 rad/s, 0.01 rad, the
+constraints held). The arm's loop does not take the degraded reaction (its run_closed_loop
+call passes none). Each run's
 result is appended as one JSON line to <out>/runs.jsonl (a rerun skips the (condition,
 seed) pairs already there, so the study can be stopped and resumed); at the end
 <out>/summary.md gives per condition the rate meeting the objectives with its Wilson
@@ -33,13 +41,14 @@ from pathlib import Path
 
 import numpy as np
 
+from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.control.degraded import DegradedReaction
 from hoop_core.estimation.loop_estimators import CameraLoopEstimator, estimation_summary
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
-from hoop_core.report.capture import wilson_interval
+from hoop_core.report.capture import CaptureCriteria, capture_verdict, wilson_interval
 from hoop_core.report.metrics import summarize
 from hoop_core.scenario import initial_state
 from hoop_core.sweep.criteria import OBJECTIVES, failures
@@ -92,6 +101,25 @@ def run_point(camera: CameraConfig, duration: float, seed: int,
         "pnp_failures": estimator.sensor.pnp_failures,
         "degraded_fraction": float(run.extra["degraded"].mean()),
     }
+def run_arm_point(camera: CameraConfig, duration: float, seed: int) -> dict:
+    """One run of TALOS's arm (module docstring, `--plant arm`) on `camera`: SPEC §8's
+    verdict (failures: the criteria missed), its tail figures, the estimation RMS (last
+    10 s) and the frame counters."""
+    arm_run = run_arm_closed_loop(duration=duration, estimator="camera", camera=camera,
+                                  seed=seed)
+    s = arm_run.scenario
+    verdict = capture_verdict(arm_run.run, duration, s.z_od, s.gamma_dot_d, CaptureCriteria())
+    estimation = estimation_summary(arm_run.run)
+    return {
+        "stop_reason": arm_run.run.stop_reason,
+        "failures": verdict.pop("capture_failures"),
+        **{k: v for k, v in verdict.items() if k != "captured"},
+        "gamma_dot_est_rms": estimation["gamma_rate_tail_rms"],
+        "psi_est_rms": estimation["psi_tail_rms"],
+        "psi_dot_est_rms": estimation["psi_rate_tail_rms"],
+    }
+
+
 CONDITIONS = ("noise3", "drop40", "burst", "blackout")
 
 
@@ -139,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="rewrite summary.md from runs.jsonl without running")
     parser.add_argument("--duration", type=float, default=30.0, help="sim time per run [s]")
     parser.add_argument("--out", type=Path, default=Path("runs/camera-robustness"))
+    parser.add_argument("--plant", choices=("ideal", "arm"), default="ideal",
+                        help="the paper's ideal pole, or TALOS's arm from its orbit")
     parser.add_argument("--no-degraded-reaction", action="store_true",
                         help="the controller ignores the estimate's degraded flag")
     args = parser.parse_args(argv)
@@ -154,9 +184,11 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             camera = camera_for(condition, seed)
             started = time.perf_counter()
+            point = (run_arm_point(camera, args.duration, seed) if args.plant == "arm" else
+                     run_point(camera, args.duration, seed,
+                               degraded_reaction=not args.no_degraded_reaction))
             row = {"condition": condition, "seed": seed, "duration_s": args.duration,
-                   **run_point(camera, args.duration, seed,
-                                degraded_reaction=not args.no_degraded_reaction)}
+                   "plant": args.plant, **point}
             row["wall_time"] = time.perf_counter() - started
             row["camera"] = dataclasses.asdict(camera)
             row["degraded_reaction"] = not args.no_degraded_reaction
