@@ -25,6 +25,8 @@ from hoop_core.estimation.loop_estimators import TruthSampleEstimator
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
 from hoop_core.scenario import initial_state
+from hoop_core.sweep.spec import parse_spec
+from hoop_core.sweep.trial import draw
 from hoop_core.vision.occlusion import Occlusion, OcclusionConfig
 from hoop_core.vision.pnp import so3_exp
 from hoop_core.vision.sensor import CameraConfig
@@ -382,4 +384,20 @@ def test_tick_policy_rides_a_burst_on_the_camera_and_holds_a_lasting_degraded_sp
     assert tick_policy("camera", config.backstepping, 5.0)[0] == 5.0
     lasting = loop("camera", duration=3.6, start=0.3, end=math.inf)
     assert lasting.stop_reason.startswith("safe hold: hoop estimate degraded for 3.00")
+
+
+def test_sweep_specs_take_the_burst_losses() -> None:
+    """hoop-sweep's camera names include the bursts and the blackout: checked before any
+    trial (a bad fraction named, the camera estimator required), drawn per trial and
+    handed to the camera."""
+    spec = {"name": "b", "plant": "ideal", "estimator": "camera", "duration": 1.0,
+            "trials": 2, "seed": 0, "criteria": "vision",
+            "fixed": {"burst_mean": 0.25, "blackout_duration": 1.0},
+            "vary": {"blackout_start": {"uniform": [1.0, 28.0]}}}
+    values = draw(parse_spec(spec), 1).values
+    assert values["burst_mean"] == 0.25 and 1.0 <= values["blackout_start"] <= 28.0
+    with pytest.raises(ValueError, match="burst_fraction"):
+        parse_spec({**spec, "fixed": {"burst_fraction": 1.5}})
+    with pytest.raises(ValueError, match="need estimator: camera"):
+        parse_spec({**spec, "estimator": "truth_samples"})
 
