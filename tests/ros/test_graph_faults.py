@@ -229,18 +229,19 @@ def test_killed_node_ends_the_run_naming_it(tmp_path, start_launch, child_pid,
                   "the test asserts a hold after the stop and would fail on such a run")
 def test_vision_silent_in_realtime_goes_to_safe_hold(tmp_path, start_launch, child_pid,
                                                      wait_running):
-    """The camera stops (SIGSTOP of hoop_vision_emu) in a real-time run: the estimate goes
-    stale, then the controller holds the pole still and says so; the run goes on to its
-    end (the hoop released) and the bag is complete."""
+    """The camera stops (SIGSTOP of hoop_vision_emu) for 4 s in a real-time run: the
+    estimate goes stale, and past the camera's stale bound (`tick_policy`: the degraded
+    reaction's 3 s, issue #18) the controller holds the pole still and says so; the run
+    goes on to its end (the hoop released) and the bag is complete."""
     out = tmp_path / "run"
-    proc = start_launch(out, "--duration", "5", "--mode", "realtime")
+    proc = start_launch(out, "--duration", "9", "--mode", "realtime")
     vision = None
     try:
         vision = child_pid(proc.pid, "hoop_vision_emu.vision_node")
         wait_running(out)
         time.sleep(2.0)
         os.kill(vision, signal.SIGSTOP)
-        time.sleep(1.5)
+        time.sleep(4.0)
         os.kill(vision, signal.SIGCONT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -259,6 +260,6 @@ def test_vision_silent_in_realtime_goes_to_safe_hold(tmp_path, start_launch, chi
     assert control.message.startswith("safe hold: hoop estimate stale")
     since = control.number("safe_hold_since")
     traj = run.trajectory
-    assert 2.0 < since < traj.t[-1] - 0.5
+    assert 5.0 < since < traj.t[-1] - 0.5
     held = traj.t > since + 0.5  # the pole comes to rest under the hold
     assert np.abs(traj.nu[held, 2:]).max() < 0.1
