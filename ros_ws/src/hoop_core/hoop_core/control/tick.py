@@ -7,7 +7,7 @@ measured pole state, the hoop's samples or frames: `hoop_core.estimation.estimat
 
 1. the estimate of tick k: `estimator.step(k, v_p, command)` with the previous tick's
    commanded hoop acceleration v_p and its input u held over the period (with this
-   tick's pole state, for the camera's trapezoid prediction);
+   tick's pole state, for the camera's prediction under the held input);
 2. the safe hold begins (latched) once the estimate has been stale for longer than
    `hold_after` [s] (`enter_safe_hold` lets the caller begin it for other reasons, e.g.
    the node's pole states going silent in real time);
