@@ -234,18 +234,19 @@ def test_killed_node_ends_the_run_naming_it(tmp_path, start_launch, child_pid,
 @pytest.mark.wallclock
 def test_vision_silent_in_realtime_goes_to_safe_hold(tmp_path, start_launch, child_pid,
                                                      wait_running):
-    """The camera stops (SIGSTOP of hoop_vision_emu) in a real-time run: the estimate goes
-    stale, then the controller holds the pole still and says so; the run goes on to its
-    end (the hoop released) and the bag is complete."""
+    """The camera stops (SIGSTOP of hoop_vision_emu) for 4 s in a real-time run: the
+    estimate goes stale, and past the camera's stale bound (`tick_policy`: the degraded
+    reaction's 3 s, issue #18) the controller holds the pole still and says so; the run
+    goes on to its end (the hoop released) and the bag is complete."""
     out = tmp_path / "run"
-    proc = start_launch(out, "--duration", "5", "--mode", "realtime")
+    proc = start_launch(out, "--duration", "9", "--mode", "realtime")
     vision = None
     try:
         vision = child_pid(proc.pid, "hoop_vision_emu.vision_node")
         wait_running(out)
         time.sleep(2.0)
         os.kill(vision, signal.SIGSTOP)
-        time.sleep(1.5)
+        time.sleep(4.0)
         os.kill(vision, signal.SIGCONT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -270,10 +271,10 @@ def test_vision_silent_in_realtime_goes_to_safe_hold(tmp_path, start_launch, chi
     frames = [(raw.publish_time_ns, raw.log_time_ns * 1e-9)
               for raw in iter_raw(out / "bag", [HOOP_POSE_ESTIMATE])]
     gap = max(range(1, len(frames)), key=lambda i: frames[i][0] - frames[i - 1][0])
-    assert frames[gap][0] - frames[gap - 1][0] > 1e9  # the 1.5 s outage
+    assert frames[gap][0] - frames[gap - 1][0] > 3.5e9  # the 4 s outage
     stopped = frames[gap - 1][1]
     assert stopped > 1.0  # the camera ran, and no safe hold came before it stopped:
-    assert stopped < since < stopped + 0.5  # the hold is the outage's (hold_after 0.2 s)
+    assert stopped + 2.9 < since < stopped + 3.5  # the outage's, past the camera's 3 s
     assert since < traj.t[-1] - 0.5
     held = traj.t > since + 0.5  # the pole comes to rest under the hold
     assert np.abs(traj.nu[held, 2:]).max() < 0.1

@@ -12,12 +12,17 @@ standard deviations of q_c (camera), header.frame_id "stale" while the camera es
 is stale; not published before the first estimate).
 
 Per tick, the control tick of the offline loop (hoop_core.control.tick.ControlTick): the
-estimator predicts from the previous tick (v_p, and u for the camera's trapezoid), takes
+estimator predicts from the previous tick (v_p, and u for the camera's prediction), takes
 the hoop inputs due by tick k (the sample of a vision instant, or the frames with
 exposure + latency <= t_k); u_k = HoopController.step(k T, estimate + measured pole
 state), u_k = 0 while there is no estimate yet (the first frame is late by the latency,
 and the camera's estimate waits for its rates: the second frame, or from tick 0 on the
-arm, handed the orbit's state), the safe hold once the inputs have gone stale.
+arm, handed the orbit's state), the safe hold once the inputs have gone stale. With
+the camera the tick reacts to a degraded estimate (hoop_core.control.degraded: the
+estimate's flag; degraded for longer than its hold_after, 3 s, the node stops with
+"safe hold: ..." as the offline loop does), and the estimate's own stale rule waits as
+long (a burst of lost frames is the degraded rule's to judge, not hold_after's);
+hold_after then bounds the pole states' silence (realtime).
 cold_start (hoop-launch sets it for a launch state on the arm): the camera estimator is
 handed nothing, and until its estimate is good the pole is held at its first pose (on
 the arm: its nominal posture), then the law starts (hoop_core.control.cold_start; the
@@ -117,6 +122,7 @@ from hoop_core.control.controller import (
     HoopController,
     paper_gamma_dot_d,
 )
+from hoop_core.control.degraded import tick_policy
 from hoop_core.control.tick import ControlTick, stop_message
 from hoop_core.estimation.camera_estimator import HoopEstimate
 from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
@@ -168,7 +174,8 @@ SPECS = (
               "good (hoop_core.control.cold_start; false: u = 0 until the first estimate)"),
     ParamSpec("hold_after", Parameter.Type.DOUBLE,
               "safe hold (pole held still, hoop released) once the hoop estimate has been "
-              "stale, or (realtime) no new pole state has come, for this long", "s",
+              "stale (truth_samples; camera: at least the degraded reaction's 3 s), or "
+              "(realtime) no new pole state has come, for this long", "s",
               0.01, 3600.0),
 )
 
@@ -241,8 +248,10 @@ class ControlNode(GraphNode):
         self.estimator = make_estimator(
             s.estimator, self.model, s.control_period, s.ticks_per_frame, s.latency,
             None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior())
+        # The camera's estimate is judged by the degraded reaction (module docstring).
+        stale_hold, reaction = tick_policy(s.estimator, s.config.backstepping, s.hold_after)
         self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
-                                self.estimator, s.control_period, s.hold_after,
+                                self.estimator, s.control_period, stale_hold, reaction,
                                 cold_start=s.cold_start)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
