@@ -58,6 +58,7 @@ from hoop_bringup.bag.writer import BagWriter
 NODE_NAME = "hoop_recorder"
 POLL_PERIOD_S = 0.01  # the subscriptions are polled at 100 Hz (wall)
 _DRAIN_IDLE_S = 0.05
+_DRAIN_MAX_S = 2.0  # after the stop signal: the longest drain of what is still coming
 _DRAIN_LIMIT = 1000  # messages taken per topic per poll before the other topics' turn
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
@@ -194,7 +195,9 @@ def _polled(*_: object) -> None:
 
 def spin_until_signal(recorder: Recorder) -> None:
     """Poll every POLL_PERIOD_S (flushing when due) until SIGINT or SIGTERM, then until a
-    50 ms wait brings no more messages."""
+    50 ms wait brings no more messages, for _DRAIN_MAX_S at most (a publisher that does
+    not stop, e.g. one outside the graph, must not hold the recorder's stop: the launcher
+    stops the graph's nodes before it)."""
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
@@ -203,7 +206,8 @@ def spin_until_signal(recorder: Recorder) -> None:
         recorder.poll()
         recorder.writer.flush_if_due()
         stop.wait(max(0.0, POLL_PERIOD_S - (time.monotonic() - started)))
-    while True:
+    deadline = time.monotonic() + _DRAIN_MAX_S
+    while time.monotonic() < deadline:
         time.sleep(_DRAIN_IDLE_S)
         if not recorder.poll():
             break

@@ -131,6 +131,22 @@ def test_recorder_drops_nothing_and_stops_cleanly(
         assert reader.message_count == 2 * count
 
 
+def test_recorder_stops_while_a_publisher_goes_on(publishers: Publishers,
+                                                 tmp_path: Path) -> None:
+    """A publisher that does not stop (one outside the graph) cannot hold the recorder's
+    stop: it drains for 2 s at most after SIGINT, then closes a complete bag."""
+    bag = tmp_path / "bag"
+    process = start_recorder(bag, tmp_path / "recorder.log", publishers)
+    sent = publish_paced(publishers, 500.0, count=10**9, max_s=1.0)
+    process.send_signal(signal.SIGINT)
+    signalled = time.monotonic()
+    while process.poll() is None and time.monotonic() - signalled < 15.0:
+        sent += publish_paced(publishers, 500.0, count=10**9, max_s=0.1)
+    assert process.wait(timeout=20) == 0, (tmp_path / "recorder.log").read_text()
+    counts = {t["name"]: t["count"] for t in bag_info(bag)["topics"]}  # complete
+    assert 0 < counts["/pole/joint_states"] <= sent
+
+
 def test_recorder_sigkill_loses_at_most_about_a_second(
     publishers: Publishers, tmp_path: Path
 ) -> None:

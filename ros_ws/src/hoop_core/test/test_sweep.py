@@ -189,7 +189,8 @@ def test_plant_mismatch_changes_only_the_plant(monkeypatch) -> None:
     controller's and the estimator's the nominal ones; late commands wrap the plant."""
     seen = {}
 
-    def spy(plant, controller, q0, nu0, duration, timing, estimator, record_contact):
+    def spy(plant, controller, q0, nu0, duration, timing, estimator, record_contact,
+            reaction):
         seen.update(plant=plant, controller=controller, estimator=estimator)
         raise RuntimeError("spied")
 
