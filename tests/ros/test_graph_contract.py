@@ -5,6 +5,7 @@ parameters pass the nodes' checks."""
 from __future__ import annotations
 
 import argparse
+import functools
 
 import numpy as np
 import pytest
@@ -69,20 +70,25 @@ def test_launcher_merges_files_and_options(tmp_path):
     assert "mode" not in params["hoop_vision_emu"]  # kept only where declared
 
 
+def arm_settings(tmp_path, **options):
+    """(merged parameters, checked settings per node) of hoop-launch --plant talos_arm with
+    its other options (argparse names) given or at their defaults."""
+    values = dict(config=None, mode=None, real_time_factor=None, duration=None,
+                  plant="talos_arm", arm_scenario=None, physics=None, init=[], seed=None,
+                  estimator=None, capture=None)
+    values.update(options)
+    params = launch.merged_parameters(None)
+    launch.apply_options(params, argparse.Namespace(**values), tmp_path / "bag")
+    return params, launch.check_parameters(params)
+
+
 def test_arm_plant_takes_the_scenario_everywhere(tmp_path):
     """--plant talos_arm: both nodes run the arm scenario (its control rate for the whole
     graph, its hoop, spin and targets for the controller); bad combinations are refused
     naming the parameter."""
     from hoop_core.arm.feasibility import ARM_CAPTURE, ARM_SCENARIOS
 
-    def settings_for(**options):
-        values = dict(config=None, mode=None, real_time_factor=None, duration=None,
-                      plant="talos_arm", arm_scenario=None, physics=None, init=[], seed=None,
-                      estimator=None, capture=None)
-        values.update(options)
-        params = launch.merged_parameters(None)
-        launch.apply_options(params, argparse.Namespace(**values), tmp_path / "bag")
-        return params, launch.check_parameters(params)
+    settings_for = functools.partial(arm_settings, tmp_path)
 
     params, settings = settings_for(arm_scenario="spin2_lh045_400hz")
     scenario = ARM_SCENARIOS["spin2_lh045_400hz"]
@@ -112,14 +118,7 @@ def test_arm_plant_from_a_launch_state_with_the_capture_strategy(tmp_path):
     from hoop_core.arm.feasibility import ARM_CAPTURE
     from hoop_core.arm.offline import arm_start
 
-    def settings_for(**options):
-        values = dict(config=None, mode=None, real_time_factor=None, duration=None,
-                      plant="talos_arm", arm_scenario=None, physics=None, init=[], seed=None,
-                      estimator=None, capture=None)
-        values.update(options)
-        params = launch.merged_parameters(None)
-        launch.apply_options(params, argparse.Namespace(**values), tmp_path / "bag")
-        return params, launch.check_parameters(params)
+    settings_for = functools.partial(arm_settings, tmp_path)
 
     init = ["z_o=0.29", "psi=-0.018", "gamma_dot=1.18"]
     params, settings = settings_for(init=init, capture="on")
