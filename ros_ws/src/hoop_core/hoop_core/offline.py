@@ -144,6 +144,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def camera_from_args(args: argparse.Namespace) -> CameraConfig:
+    """The emulated camera of the parsed options (--pixel-noise, --latency, --drop-rate,
+    the burst losses and the blackout); raises ValueError on a bad one."""
+    return CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
+                        drop_rate=args.drop_rate, burst_mean=args.burst_mean,
+                        burst_fraction=args.burst_fraction, blackout_start=args.blackout[0],
+                        blackout_duration=args.blackout[1])
+
+
 def config_from_args(args: argparse.Namespace, params: Params,
                      gamma_dot_d: float | None = None) -> ControllerConfig:
     """The controller configuration: the preset (targets: --gamma-dot-d, else gamma_dot_d,
@@ -193,11 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         timing = LoopTiming(args.control_period, args.vision_period, args.plant_dt,
                             args.plant_method)
         q0, nu0 = initial_state(model, parse_assignments(args.init))
-        camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
-                              drop_rate=args.drop_rate, burst_mean=args.burst_mean,
-                              burst_fraction=args.burst_fraction,
-                              blackout_start=args.blackout[0],
-                              blackout_duration=args.blackout[1])
+        camera = camera_from_args(args)
         estimator = make_loop_estimator(args.estimator, model, timing.control_period,
                                         timing.ticks_per_frame, camera, args.seed)
         if not (math.isfinite(args.duration) and args.duration > 0.0):

@@ -35,12 +35,11 @@ from hoop_core.arm.feasibility import (
 )
 from hoop_core.estimation.loop_estimators import estimation_summary
 from hoop_core.model import HoopPoleModel
-from hoop_core.offline import build_parser, config_from_args
+from hoop_core.offline import build_parser, camera_from_args, config_from_args
 from hoop_core.report.capture import capture_verdict
 from hoop_core.report.metrics import jsonable
 from hoop_core.scenario import initial_state, parse_assignments
 from hoop_core.timeseries import save_timeseries
-from hoop_core.vision.sensor import CameraConfig
 
 
 def _check_args(args: argparse.Namespace, setup: ArmSetup) -> None:
@@ -86,8 +85,7 @@ def main_arm(args: argparse.Namespace) -> int:
             # included) unless --capture off
             config = with_arm_capture(config)
         q0, nu0 = arm_start(setup, parse_assignments(args.init))
-        camera = CameraConfig(pixel_noise=args.pixel_noise, latency=args.latency,
-                              drop_rate=args.drop_rate)
+        camera = camera_from_args(args)
     except ValueError as error:
         print(f"hoop-offline: error: {error}", file=sys.stderr)
         return 2
