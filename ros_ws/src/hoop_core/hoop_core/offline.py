@@ -106,7 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="talos_arm: the real pole's mass [kg]")
     parser.add_argument("--capture", choices=("on", "off"), default=None,
                         help="the capture strategy (control.capture, docs/capture.md): "
-                             "reference governor and contact guard (default off)")
+                             "reference governor and contact guard (default off; on for "
+                             "--plant talos_arm's working law, with the arm's softer pole "
+                             "LQR until captured)")
     parser.add_argument("--physics", choices=PHYSICS, default="model",
                         help="plant: the rolling model (integrated by --plant-method) or "
                              "MuJoCo's contact world")
