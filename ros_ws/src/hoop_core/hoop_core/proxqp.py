@@ -13,7 +13,7 @@ loop and the "same seed, same result" of a study, and a vector build also answer
 differently on a machine with other instructions. The price is small: a 7-variable QP
 with 7 general and 7 box bounds, re-solved 3000 times with a moving linear term, took
 138 us median with the portable build against 121 us with the AVX-512 one (this 2-core
-machine, under `chrt -f 50`; /tmp script, not kept).
+machine, under `chrt -f 50`; a one-off measurement, not a kept benchmark).
 
 This module loads the package with its instruction-set probe answering "none": import it
 before anything imports `proxsuite` (hoop_core's modules that solve QPs import it from
