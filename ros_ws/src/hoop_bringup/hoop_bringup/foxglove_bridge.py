@@ -33,7 +33,6 @@ parameters or when the port cannot be bound.
 from __future__ import annotations
 
 import functools
-import signal
 import sys
 import threading
 from collections.abc import Sequence
@@ -53,7 +52,13 @@ from rclpy.subscription import Subscription
 from hoop_bringup.bag.errors import BagError
 from hoop_bringup.bag.msgdefs import message_definition
 from hoop_bringup.bag.typesupport import message_class
-from hoop_bringup.recorder import drain, parse_topics, stamp_ns_of
+from hoop_bringup.recorder import (
+    drain,
+    drain_after_stop,
+    parse_topics,
+    stamp_ns_of,
+    stop_on_signals,
+)
 
 NODE_NAME = "hoop_foxglove"
 PARAMETERS = ("use_sim_time", "host", "port", "topics")
@@ -68,7 +73,6 @@ BRIDGE_QOS = QoSProfile(
 )
 TIME_PERIOD_S = 0.05
 _SPIN_TIMEOUT_S = 0.1  # how soon a stop signal is seen
-_DRAIN_IDLE_S = 0.05
 
 
 def ros2_schema(type_name: str) -> foxglove.Schema:
@@ -196,18 +200,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown()
         return 2
     print(f"foxglove: {bridge.url}", flush=True)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop = stop_on_signals()
     executor = SingleThreadedExecutor()
     executor.add_node(bridge)
+
+    def take(wait: float) -> int:
+        before = bridge.forwarded
+        executor.spin_once(timeout_sec=wait)
+        return bridge.forwarded - before
+
     try:
         while not stop.is_set():
             executor.spin_once(timeout_sec=_SPIN_TIMEOUT_S)
-        before = -1
-        while before != bridge.forwarded:  # what has arrived: until 50 ms bring nothing
-            before = bridge.forwarded
-            executor.spin_once(timeout_sec=_DRAIN_IDLE_S)
+        drain_after_stop(take)  # what has arrived, for 2 s at most
     finally:
         bridge.close()
         bridge.get_logger().info(f"forwarded {bridge.forwarded} messages")

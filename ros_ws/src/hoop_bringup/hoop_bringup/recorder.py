@@ -38,7 +38,7 @@ import struct
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -193,24 +193,40 @@ def _polled(*_: object) -> None:
     polls them, `Recorder.poll`)."""
 
 
-def spin_until_signal(recorder: Recorder) -> None:
-    """Poll every POLL_PERIOD_S (flushing when due) until SIGINT or SIGTERM, then until a
-    50 ms wait brings no more messages, for _DRAIN_MAX_S at most (a publisher that does
-    not stop, e.g. one outside the graph, must not hold the recorder's stop: the launcher
-    stops the graph's nodes before it)."""
+def stop_on_signals() -> threading.Event:
+    """An event that SIGINT and SIGTERM set (the ordered stop of the recorder and the
+    Foxglove bridge)."""
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    return stop
+
+
+def drain_after_stop(take: Callable[[float], int]) -> None:
+    """After the stop signal: take(wait) what comes within `wait` [s] (returns how many
+    messages) until a 50 ms wait brings none, for _DRAIN_MAX_S at most (a publisher that
+    does not stop, e.g. one outside the graph, must not hold the stop: the launcher stops
+    the graph's nodes first)."""
+    deadline = time.monotonic() + _DRAIN_MAX_S
+    while time.monotonic() < deadline and take(_DRAIN_IDLE_S):
+        pass
+
+
+def spin_until_signal(recorder: Recorder) -> None:
+    """Poll every POLL_PERIOD_S (flushing when due) until SIGINT or SIGTERM, then drain
+    (`drain_after_stop`)."""
+    stop = stop_on_signals()
     while not stop.is_set():
         started = time.monotonic()
         recorder.poll()
         recorder.writer.flush_if_due()
         stop.wait(max(0.0, POLL_PERIOD_S - (time.monotonic() - started)))
-    deadline = time.monotonic() + _DRAIN_MAX_S
-    while time.monotonic() < deadline:
-        time.sleep(_DRAIN_IDLE_S)
-        if not recorder.poll():
-            break
+
+    def take(wait: float) -> int:
+        time.sleep(wait)
+        return recorder.poll()
+
+    drain_after_stop(take)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
