@@ -22,6 +22,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
@@ -146,6 +147,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def run_folder_and_log(args: argparse.Namespace, prefix: str
+                       ) -> tuple[Path, Callable[[str], None]]:
+    """The run folder (--out, default runs/<prefix>-<date>-<time>), made; and the log of
+    progress lines (stderr, silent with --quiet)."""
+    out = args.out or Path("runs") / time.strftime(f"{prefix}-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    log = (lambda *_: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    return out, log
+
+
 def camera_from_args(args: argparse.Namespace) -> CameraConfig:
     """The emulated camera of the parsed options (--pixel-noise, --latency, --drop-rate,
     the burst losses and the blackout); raises ValueError on a bad one."""
@@ -212,9 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         print(f"hoop-offline: error: {error}", file=sys.stderr)
         return 2
-    out = args.out or Path("runs") / time.strftime("offline-%Y%m%d-%H%M%S")
-    out.mkdir(parents=True, exist_ok=True)
-    log = (lambda *_: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    out, log = run_folder_and_log(args, "offline")
     started = time.perf_counter()
     controller = HoopController(model, config)
     plant, plant_settings = build_plant(args.physics, model, timing)

@@ -21,7 +21,6 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -35,7 +34,12 @@ from hoop_core.arm.feasibility import (
 )
 from hoop_core.estimation.loop_estimators import estimation_summary
 from hoop_core.model import HoopPoleModel
-from hoop_core.offline import build_parser, camera_from_args, config_from_args
+from hoop_core.offline import (
+    build_parser,
+    camera_from_args,
+    config_from_args,
+    run_folder_and_log,
+)
 from hoop_core.report.capture import capture_verdict
 from hoop_core.report.metrics import jsonable
 from hoop_core.scenario import initial_state, parse_assignments
@@ -89,9 +93,7 @@ def main_arm(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"hoop-offline: error: {error}", file=sys.stderr)
         return 2
-    out = args.out or Path("runs") / time.strftime("offline-arm-%Y%m%d-%H%M%S")
-    out.mkdir(parents=True, exist_ok=True)
-    log = (lambda *_: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    out, log = run_folder_and_log(args, "offline-arm")
     started = time.perf_counter()
 
     def progress(t: float) -> None:
