@@ -22,8 +22,13 @@ runtime, and Ray's overhead per trial.
 The machine is shared: the load average (`os.getloadavg`) is printed before and after,
 and wall-time figures are only as good as the load allows.
 
+- The user's figure (`--study TRIALS`): whole `hoop-sweep` runs (a fresh process each:
+  imports, pool start-up, trials, table) of a study-sized spec with --jobs 1 and 2,
+  alternated `--repeats` times.
+
 Run: nice -n 10 .venv/bin/python bench/bench_sweep.py [--trials 12] [--duration 10]
      [--arm-trials 3] [--arm-duration 2] [--no-ray] [--ray-only] [--no-rates]
+     [--study 40 --duration 30 --repeats 2]
 On a machine shared with other work, `chrt -f 50` before it (SCHED_FIFO, root or an
 rtprio limit) keeps the other processes off its cores for the measurement.
 """
@@ -40,14 +45,19 @@ from hoop_core.sweep.spec import parse_spec
 from hoop_core.sweep.trial import run_trial
 
 
-def spec_of(plant: str, duration: float, trials: int, fixed: dict | None = None):
-    """The benchmark's spec: SPEC §8's launch coordinates z_o and gamma_dot varied, or
-    every initial value `fixed`."""
+def spec_dict(plant: str, duration: float, trials: int, fixed: dict | None = None) -> dict:
+    """The benchmark's spec (SPEC §9 mapping): SPEC §8's launch coordinates z_o and
+    gamma_dot varied, or every initial value `fixed`."""
     vary = {} if fixed else {"z_o": {"uniform": [0.22, 0.33]},
                              "gamma_dot": {"uniform": [0.837758, 1.256637]}}
-    return parse_spec({"name": f"bench-{plant}", "plant": plant, "duration": duration,
-                       "trials": trials, "seed": 3, "criteria": "capture",
-                       "fixed": fixed or {}, "vary": vary})
+    return {"name": f"bench-{plant}", "plant": plant, "duration": duration,
+            "trials": trials, "seed": 3, "criteria": "capture", "fixed": fixed or {},
+            "vary": vary}
+
+
+def spec_of(plant: str, duration: float, trials: int, fixed: dict | None = None):
+    """`spec_dict` parsed."""
+    return parse_spec(spec_dict(plant, duration, trials, fixed))
 
 
 def arm_orbit_fixed() -> dict:
@@ -125,6 +135,38 @@ def ray_wall(spec, cpus: int, noop_tasks: int = 40) -> tuple[float, float, float
         ray.shutdown()
 
 
+def study_walls(trials: int, duration: float, repeats: int) -> None:
+    """The user's figure: wall time of a whole `hoop-sweep` run (a fresh process: its
+    imports, the pool's start-up, the trials, the table; no figures) of `trials` ideal
+    trials of `duration` s with --jobs 1 and --jobs 2, alternated `repeats` times
+    (printed, with the speed-up of each pair and of the sums)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    import yaml
+
+    with tempfile.TemporaryDirectory() as folder:
+        spec_path = os.path.join(folder, "spec.yaml")
+        with open(spec_path, "w", encoding="utf-8") as f:
+            yaml.safe_dump(spec_dict("ideal", duration, trials), f)
+        walls: dict[int, list[float]] = {1: [], 2: []}
+        for repeat in range(repeats):
+            for jobs in (1, 2):
+                out = os.path.join(folder, f"out-{repeat}-{jobs}")
+                started = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "hoop_core.sweep.cli", spec_path,
+                                "--jobs", str(jobs), "--out", out, "--no-figures",
+                                "--quiet"], check=True, stdout=subprocess.DEVNULL)
+                walls[jobs].append(time.perf_counter() - started)
+            print(f"hoop-sweep, {trials} ideal trials of {duration:g} s, run {repeat + 1}: "
+                  f"--jobs 1 {walls[1][-1]:.2f} s, --jobs 2 {walls[2][-1]:.2f} s, speed-up "
+                  f"{walls[1][-1] / walls[2][-1]:.2f}x ({load()})", flush=True)
+    print(f"hoop-sweep, {repeats} runs each: speed-up of the sums "
+          f"{sum(walls[1]) / sum(walls[2]):.2f}x, per run "
+          + ", ".join(f"{a / b:.2f}x" for a, b in zip(walls[1], walls[2], strict=True)))
+
+
 def load() -> str:
     return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
 
@@ -141,8 +183,16 @@ def main() -> None:
                         help="skip the trials-per-CPU-second figures (timings only)")
     parser.add_argument("--ray-only", action="store_true", help="skip the CPU rates and "
                                                                 "local timings")
+    parser.add_argument("--study", type=int, metavar="TRIALS", default=0,
+                        help="only the user's figure: whole hoop-sweep runs of TRIALS ideal "
+                             "trials of --duration s, --jobs 1 against --jobs 2")
+    parser.add_argument("--repeats", type=int, default=2, help="--study: runs of each")
     args = parser.parse_args()
     print(f"before: {load()}; {os.cpu_count()} CPUs")
+    if args.study:
+        study_walls(args.study, args.duration, args.repeats)
+        print(f"after: {load()}")
+        return
     ideal = spec_of("ideal", args.duration, args.trials)
     timings = None if args.ray_only else local(ideal, args)
     if not args.no_ray:

@@ -1,25 +1,5 @@
-from glob import glob
+"""Build of the ROS 2 package: its metadata is in setup.cfg."""
 
-from setuptools import find_packages, setup
+from setuptools import setup
 
-package_name = "hoop_sim"
-
-setup(
-    name=package_name,
-    version="0.1.0",
-    packages=find_packages(exclude=["test"]),
-    data_files=[
-        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
-        ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
-    ],
-    install_requires=["setuptools"],
-    zip_safe=True,
-    maintainer="Hoop team",
-    maintainer_email="dev@hoop-robotics.org",
-    description="Simulator node for the robotic hula-hoop (hoop-pole plant, /clock, ground truth).",
-    license="BSD-3-Clause",
-    entry_points={
-        "console_scripts": ["hoop_sim = hoop_sim.sim_node:main"],
-    },
-)
+setup()
