@@ -46,6 +46,7 @@ from hoop_core.arm.talos import (
 )
 from hoop_core.model import check_vector
 from hoop_core.params import Params
+from hoop_core.validation import require_finite
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LOG = logging.getLogger(__name__)
@@ -131,9 +132,7 @@ class ShapingGains:
     limit_gain: float = 400.0
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"gain {name} must be non-negative and finite, got {value}")
+        require_finite(self, vars(self), strict=False, what="gain")
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,7 @@ from hoop_core.contact_world.state import (
 )
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params, pole_coordinate_names
+from hoop_core.validation import require_finite
 
 # MuJoCo joint (type, axis) of each pole coordinate (SPEC §1 table).
 _POLE_JOINTS = {
@@ -100,14 +101,8 @@ class ContactWorldConfig:
             raise ValueError(f"condim must be one of {CONDIMS}, got {self.condim}")
         if self.n_segments < 16:
             raise ValueError(f"n_segments must be at least 16, got {self.n_segments}")
-        for name in ("tube_radius", "friction", "timestep", "drive_armature"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be positive, got {value}")
-        for name in ("torsional_friction", "rolling_friction"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be non-negative, got {value}")
+        require_finite(self, ("tube_radius", "friction", "timestep", "drive_armature"))
+        require_finite(self, ("torsional_friction", "rolling_friction"), strict=False)
         if self.timestep > 0.5 * self.solref[0] + 1e-15:
             raise ValueError(
                 f"timestep ({self.timestep} s) must be at most half the contact time "

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hoop_core.integrate import COMPLETED, Trajectory
+from hoop_core.validation import require_finite
 
 # The run's per-tick contact series, by plant: the model's (closed_loop) or the arm's.
 NORMAL_SERIES = ("contact_normal", "arm_contact_normal")
@@ -43,9 +44,7 @@ class CaptureCriteria:
     friction_max: float = 0.5
 
     def __post_init__(self) -> None:
-        for name, value in vars(self).items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"capture criterion {name} must be positive, got {value}")
+        require_finite(self, vars(self), what="capture criterion")
 
 
 def run_series(run: Trajectory, names: tuple[str, ...]) -> np.ndarray | None:
