@@ -309,25 +309,38 @@ def make_executor(kind: str) -> Executor:
     return SingleThreadedExecutor()
 
 
+class _StartUpInterrupted(Exception):
+    """A stop signal while the node was being built."""
+
+
 def run_node(make_node: Callable[[], GraphNode], package: str,
              argv: Sequence[str] | None = None) -> int:
     """Process main of a node: load the default config, build the node, spin until it ends
-    or SIGINT / SIGTERM; returns the exit code."""
+    or SIGINT / SIGTERM; returns the exit code. A stop signal while the node is being
+    built ends the process at once (exit 0), not after the build."""
     args = list(sys.argv if argv is None else argv)
     files = default_config_files(package)
     ros_args = [args[0], "--ros-args",
                 *chain.from_iterable(("--params-file", str(f)) for f in files), "--", *args[1:]]
     rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.append(True))
     node = None
+
+    def on_signal(*_: object) -> None:
+        stop.append(True)
+        if node is None:  # still building (a model, a controller design: seconds)
+            raise _StartUpInterrupted
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
     try:
         try:
             node = make_node()
         except ValueError as exc:  # ParameterError, or the core refusing a configuration
             print(f"{package}: error: {exc}", file=sys.stderr, flush=True)
             return EXIT_BAD_PARAMETERS
+        except _StartUpInterrupted:  # a stop signal ends the start-up at once
+            return EXIT_OK
         executor = make_executor(node.params["executor"])
         executor.add_node(node)
         if node.params["idle_gc"]:
