@@ -37,7 +37,8 @@ hoop_control's shaping and of hoop_sim) and timeseries.npz.
 
 Isolation: each run is a graph of its own. It runs in a DDS domain of its own
 (`--domain-id N`; else ROS_DOMAIN_ID when set; else a free id of 200..232, claimed with
-a lock file for the run's lifetime), and its nodes in a namespace of their own
+a lock file for the run's lifetime; a given id is locked too, and the tests take theirs
+from 102..199: none takes a run's), and its nodes in a namespace of their own
 (`/hoop_<pid>`; topic names stay absolute, SPEC §6): a node that sees a publisher on one
 of its input topics from outside its graph (another graph on the same domain) stops
 with an error naming it (hoop_graph.node.GraphNode.check_foreign_publishers). The domain
@@ -55,7 +56,9 @@ Real-time scheduling (realtime mode; hoop_bringup.scheduling): hoop_sim, hoop_co
 hoop_vision_emu run at SCHED_FIFO (80, 70, 60), hoop_sim and hoop_vision_emu pinned to
 the last core, hoop_control to the one before; the recorder at SCHED_FIFO 10 on any
 core; where the OS refuses, a warning names the node and it runs with normal
-scheduling. `--no-rt`: no SCHED_FIFO; `--no-pin`: no pinning. What each node asked for
+scheduling. Fast DDS's asynchronous thread is time-shared in every node (a default
+participant profile, <run>/fastdds_threads.xml, unless FASTRTPS_DEFAULT_PROFILES_FILE
+names one of the user's). `--no-rt`: no SCHED_FIFO; `--no-pin`: no pinning. What each node asked for
 is written to <run>/graph.json (`scheduling`).
 
 --foxglove [PORT]: also run the Foxglove bridge (hoop_bringup.foxglove_bridge, a process
@@ -82,7 +85,7 @@ from typing import Any
 
 import yaml
 from hoop_graph.contract import DIAGNOSTICS, GRAPH_QOS
-from hoop_graph.domains import DOMAIN_ID_MAX, check_domain_id, claim_domain
+from hoop_graph.domains import DOMAIN_ID_MAX, check_domain_id, claim_domain, hold_domain
 from hoop_graph.node import BackgroundNode
 from hoop_graph.params import (
     COMMON_SPECS,
@@ -119,7 +122,7 @@ from hoop_vision_emu import vision_node
 PROG = "hoop-launch"
 EXIT_OK, EXIT_NODE_FAILED, EXIT_USAGE = 0, 1, 2
 EXIT_INTERRUPTED = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal
-LAUNCH_DOMAIN_IDS = range(200, DOMAIN_ID_MAX + 1)  # tests use 1..199
+LAUNCH_DOMAIN_IDS = range(200, DOMAIN_ID_MAX + 1)  # tests 102..199, users 0..101
 ALL_NODES = "/**"
 RECORDER = "hoop_recorder"
 RECORDER_PARAMETERS = ("use_sim_time", "output", "topics", "flush_interval")
@@ -195,14 +198,21 @@ def _raise_stopped(signum: int, _frame: object) -> None:
 
 
 def graph_domain(option: int | None) -> tuple[int, str]:
-    """The run's DDS domain id and where it comes from (module docstring)."""
+    """The run's DDS domain id and where it comes from (module docstring). A given id is
+    locked as a claimed one is (no test or claiming run takes it meanwhile); where another
+    process holds it already (the test that started this run, or another graph: its
+    foreign publishers are then refused), the source says so."""
+    given = None
     if option is not None:
-        return check_domain_id(option), "--domain-id"
-    if os.environ.get("ROS_DOMAIN_ID", "").strip():
+        given = check_domain_id(option), "--domain-id"
+    elif os.environ.get("ROS_DOMAIN_ID", "").strip():
         try:
-            return check_domain_id(int(os.environ["ROS_DOMAIN_ID"])), "ROS_DOMAIN_ID"
+            given = check_domain_id(int(os.environ["ROS_DOMAIN_ID"])), "ROS_DOMAIN_ID"
         except ValueError as exc:
             raise LaunchError(f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']!r}: {exc}") from None
+    if given is not None:
+        domain, source = given
+        return domain, source if hold_domain(domain) else f"{source}; held by another process"
     try:
         return claim_domain(LAUNCH_DOMAIN_IDS, fallback=False), "claimed"
     except RuntimeError as exc:
@@ -589,6 +599,14 @@ class Launch:
         self.log(f"DDS domain {domain_id} ({source}), graph namespace {namespace}")
         env = dict(os.environ, ROS_LOG_DIR=str((log_dir / "ros").resolve()),
                    PYTHONUNBUFFERED="1", ROS_DOMAIN_ID=str(domain_id))
+        if any(plan.rt_priority for plan in plans.values()):
+            threads = scheduling.thread_profile_env(self.out, os.environ)
+            if threads is None:
+                self.log(f"warning: {scheduling.PROFILE_ENV} names a Fast DDS profile of "
+                         f"your own: it decides the scheduling of the asynchronous thread "
+                         f"(hoop-launch's own time-shares it)")
+            else:
+                env.update(threads)
         sim = self.settings[SIM]
         duration = "until stopped" if sim.n_ticks is None else \
             f"{sim.n_ticks * sim.control_period:g} s"
@@ -647,10 +665,6 @@ class Launch:
         seen = None
         while True:
             time.sleep(POLL_S)
-            for child in self.children.values():  # threads created since (issue #16)
-                if child.scheduling.rt_priority:
-                    for name in scheduling.demote_threads(child.proc.pid):
-                        self.log(f"{child.name}: thread {name} time-shared")
             for child in self.children.values():
                 code = child.poll()
                 if code is None or (child is sim and code == 0):

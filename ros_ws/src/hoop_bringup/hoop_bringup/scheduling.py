@@ -36,8 +36,9 @@ with what the process got (`applied`) and logs a warning naming the node. `--no-
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 # SCHED_FIFO; the recorder lowest, on any core (RT_CORES has no entry for it).
 RT_PRIORITIES = {"hoop_sim": 80, "hoop_control": 70, "hoop_vision_emu": 60,
@@ -102,35 +103,45 @@ def child_setup(scheduling: Scheduling, warn: Callable[[str], None]) -> None:
                  f"scheduling")
 
 
-# Fast DDS's asynchronous thread (heartbeats, retransmissions, discovery; the graph's
-# publications are synchronous, in the node's own thread). At the node's SCHED_FIFO
-# priority it was seen spinning (57 s of CPU in 56 s, in hoop_sim during the start-up
-# handshake), starving hoop_vision_emu below it on the same core: the run could not start.
-# Time-shared, a spin of it cannot starve the loop.
-DEMOTED_THREADS = ("dds.asyn",)
+# Fast DDS's asynchronous thread (`dds.asyn.*`: heartbeats, retransmissions, discovery;
+# the graph's publications are synchronous, in the node's own thread). At the node's
+# SCHED_FIFO priority it was seen spinning (57 s of CPU in 56 s, in hoop_sim during the
+# start-up handshake), starving hoop_vision_emu below it on the same core: the run could
+# not start. It is created time-shared: a default participant profile sets its thread
+# settings (Fast DDS's `builtin_controllers_sender_thread`, SCHED_OTHER at nice 0), so it
+# never runs at the node's priority, where a scan of /proc after it exists (what the
+# launcher did before) left it there until found. The receive threads keep the node's.
+PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # Fast DDS 2.x; 3.x reads FASTDDS_...
+PROFILE_ENVS = (PROFILE_ENV, "FASTDDS_DEFAULT_PROFILES_FILE")
+PROFILE_NAME = "fastdds_threads.xml"
+THREAD_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<!-- hoop-launch (hoop_bringup.scheduling): every participant's asynchronous thread
+     time-shared, whatever the node's real-time priority. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="hoop_graph_threads" is_default_profile="true">
+      <rtps>
+        <builtin_controllers_sender_thread>
+          <scheduling_policy>0</scheduling_policy>
+          <priority>0</priority>
+        </builtin_controllers_sender_thread>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
 
 
-def demote_threads(pid: int, prefixes: tuple[str, ...] = DEMOTED_THREADS) -> list[str]:
-    """Set the threads of process pid whose names begin with one of prefixes, if at a
-    real-time policy, to SCHED_OTHER; returns their names (none once the process is
-    gone)."""
-    demoted = []
-    try:
-        tasks = os.listdir(f"/proc/{pid}/task")
-    except OSError:
-        return demoted
-    for tid in tasks:
-        try:
-            with open(f"/proc/{pid}/task/{tid}/comm") as comm:
-                name = comm.read().strip()
-            if not name.startswith(prefixes) or os.sched_getscheduler(int(tid)) not in (
-                    os.SCHED_FIFO, os.SCHED_RR):
-                continue
-            os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
-        except OSError:
-            continue  # the thread ended
-        demoted.append(name)
-    return demoted
+def thread_profile_env(folder: Path, environ: Mapping[str, str]) -> dict[str, str] | None:
+    """The environment entries that have every node's Fast DDS participant create its
+    asynchronous thread time-shared (the profile THREAD_PROFILE, written into folder);
+    None if `environ` names a profile file of its own (PROFILE_ENVS: the user's profile
+    then decides, and the caller says so)."""
+    if any(environ.get(name) for name in PROFILE_ENVS):
+        return None
+    path = (folder / PROFILE_NAME).resolve()
+    path.write_text(THREAD_PROFILE)
+    return {name: str(path) for name in PROFILE_ENVS}
 
 
 def applied(pid: int, wanted: Scheduling) -> str | None:

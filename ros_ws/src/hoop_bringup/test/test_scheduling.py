@@ -106,3 +106,56 @@ def test_a_real_child_gets_its_plan_or_a_warning() -> None:
             assert got is not None and "not SCHED_FIFO 1" in got
     finally:
         child.wait(timeout=30)
+
+
+_THREADS = """
+import os, time, rclpy
+rclpy.init()
+node = rclpy.create_node("hoop_thread_probe")
+time.sleep(0.5)
+for tid in os.listdir("/proc/self/task"):
+    with open(f"/proc/self/task/{tid}/comm") as comm:
+        name = comm.read().strip()
+    if name.startswith("dds."):
+        print(name, os.sched_getscheduler(int(tid)))
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+@pytest.mark.slow
+def test_fast_dds_async_thread_is_created_time_shared(tmp_path) -> None:
+    """A node process at SCHED_FIFO, as the launcher starts one in real time: with the
+    launcher's thread profile its Fast DDS `dds.asyn` thread is SCHED_OTHER from the
+    start (no /proc scan), the receive threads keep the node's SCHED_FIFO; without it
+    the asynchronous thread inherits SCHED_FIFO (what the profile is for)."""
+    if not _may_run_fifo():
+        pytest.skip("SCHED_FIFO not permitted here (no root, CAP_SYS_NICE or rtprio limit)")
+    from hoop_graph.testing import fresh_domain_id, graph_env
+
+    env = graph_env(fresh_domain_id())
+    for name in scheduling.PROFILE_ENVS:
+        env.pop(name, None)
+    profile = scheduling.thread_profile_env(tmp_path, env)
+    assert profile is not None and (tmp_path / scheduling.PROFILE_NAME).exists()
+    policies = {}
+    for label, extra in (("with", profile), ("without", {})):
+        out = subprocess.run(
+            [sys.executable, "-c", _THREADS], env=dict(env, **extra), timeout=60,
+            capture_output=True, text=True,
+            preexec_fn=lambda: scheduling.child_setup(Scheduling(1, None), print))
+        assert out.returncode == 0, out.stderr
+        threads = dict(line.rsplit(" ", 1) for line in out.stdout.splitlines())
+        policies[label] = {name: int(policy) for name, policy in threads.items()}
+    asyn = [name for name in policies["with"] if name.startswith("dds.asyn")]
+    assert asyn, policies
+    assert all(policies["with"][name] == os.SCHED_OTHER for name in asyn)
+    assert all(p == os.SCHED_FIFO for name, p in policies["with"].items()
+               if name.startswith(("dds.udp", "dds.shm.7", "dds.ev")))
+    assert all(policies["without"][name] == os.SCHED_FIFO for name in policies["without"]
+               if name.startswith("dds.asyn"))
+
+
+def test_a_profile_of_the_users_own_is_left_alone(tmp_path) -> None:
+    assert scheduling.thread_profile_env(tmp_path, {scheduling.PROFILE_ENV: "mine.xml"}) is None
+    assert not (tmp_path / scheduling.PROFILE_NAME).exists()

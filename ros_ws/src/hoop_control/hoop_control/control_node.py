@@ -489,8 +489,6 @@ class ControlNode(GraphNode):
         started = time.perf_counter_ns()
         self.profile.start()
         result = self.tick.step(k, q_p, qp_dot)
-        if result.safe_hold_began is not None:
-            self._say_safe_hold()
         if result.out is None:
             self._stop(result.stop_reason)
             return
@@ -505,8 +503,6 @@ class ControlNode(GraphNode):
                 return
             tau = shaped.tau
             self.tick.applied(shaped.u_applied)  # the QP at a limit: what was applied
-            for event in self.arm.controller.events():
-                self.get_logger().warning(event)
         t_ns = k * self.settings.period_ns
         self.profile.lap("compute")
         # What the plant waits for goes out first (the arm's torques, else u), then the
@@ -533,6 +529,13 @@ class ControlNode(GraphNode):
         self._last_tick = k
         self._commands += 1
         self._step_times_ns.append(time.perf_counter_ns() - started)
+        # Logs and diagnostics after the commands: the safe hold's first tick said so
+        # before them and its command came two ticks late (the soak, docs/ros_graph.md).
+        if self.arm is not None:
+            for event in self.arm.controller.events():
+                self.get_logger().warning(event)
+        if result.safe_hold_began is not None:
+            self._say_safe_hold()
 
     def _enter_safe_hold(self, why: str, k: int, q_p: np.ndarray) -> None:
         """Pole states silent (realtime): from now on hold the pole still at q_p."""

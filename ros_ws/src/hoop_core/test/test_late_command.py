@@ -34,18 +34,33 @@ def test_hold_is_the_newest_command() -> None:
 
 
 def test_extrapolate_is_exact_on_a_line() -> None:
-    """u(k) = 3 + 0.5 k is continued exactly, also over gaps and several late ticks."""
+    """u(k) = 3 + 0.5 k is continued exactly, also over gaps and several late ticks, once
+    three commands have come (fewer: held, the line's smoothness cannot be judged)."""
     history = CommandHistory(np.zeros(2))
     line = lambda k: np.array([3.0 + 0.5 * k, -k])  # noqa: E731
     assert late_command("extrapolate", history, 0).tolist() == [0.0, 0.0]  # nothing yet
     history.add(0, line(0))
     assert late_command("extrapolate", history, 1).tolist() == line(0).tolist()  # one: held
-    history.add(2, line(2))  # tick 1's never came
-    for k in (3, 4, 7):
+    history.add(1, line(1))
+    assert late_command("extrapolate", history, 2).tolist() == line(1).tolist()  # two: held
+    history.add(3, line(3))  # tick 2's never came
+    for k in (4, 5, 8):
         np.testing.assert_allclose(late_command("extrapolate", history, k), line(k))
     # past MAX_EXTRAPOLATION_TICKS the value of the last extrapolated tick is held
     np.testing.assert_allclose(late_command("extrapolate", history, 30),
-                               line(2 + MAX_EXTRAPOLATION_TICKS))
+                               line(3 + MAX_EXTRAPOLATION_TICKS))
+
+
+def test_a_step_is_held_not_extrapolated() -> None:
+    """Where the sequence jumps (the safe hold beginning, a QP bound taking over) the
+    line would continue the jump; that component is held, a smooth one still
+    extrapolated: per component, the line where its estimated error is the smaller."""
+    history = CommandHistory(np.zeros(2))
+    for k, u in enumerate(([1.0, 1.0], [1.1, 1.1], [5.0, 1.2])):
+        history.add(k, np.array(u))
+    for k, ahead in ((3, 1), (4, 2)):
+        np.testing.assert_allclose(late_command("extrapolate", history, k),
+                                   [5.0, 1.2 + 0.1 * ahead])
 
 
 def test_extrapolation_error_is_second_order() -> None:
@@ -108,8 +123,9 @@ def test_wrapper_is_seeded_and_applies_the_rule() -> None:
         plant.advance(np.array([u]), 0.005)
     assert plant.extra == "mine"  # attributes are the wrapped plant's
     assert plant.advances == 200 and 40 < plant.late_ticks < 80
-    # every tick applies the line's value except a late tick 0 (nothing received: zero)
-    assert all(a == c for a, c in zip(inner.applied[1:], commands[1:], strict=True))
+    # every tick applies the line's value but a late one of the first three (fewer than
+    # three commands received: held)
+    assert all(a == c for a, c in zip(inner.applied[3:], commands[3:], strict=True))
     late_ticks = plant.late_ticks
     assert plant.reset() == "reset" and plant.late_ticks == 0
     hold = LateCommandPlant(inner, 0.3, seed=4, policy="hold")
@@ -117,6 +133,23 @@ def test_wrapper_is_seeded_and_applies_the_rule() -> None:
         hold.advance(np.array([u]), 0.005)
     assert hold.late_ticks == late_ticks  # the same seeded draw
     assert sum(a != c for a, c in zip(inner.applied, commands, strict=True)) == hold.late_ticks
+
+
+def test_wrapper_delays_the_commands_of_a_burst() -> None:
+    """late_at: the commands of ticks 5 and 6 two ticks late, 7's one: tick 6 is
+    extrapolated from 3-4 (5's not in), 7 from 4-5 two ticks ahead, as in the graph."""
+    inner = _Recorder()
+    plant = LateCommandPlant(inner, 0.0, late_at={5: 2, 6: 2, 7: 1})
+    commands = [float(k * k) for k in range(10)]  # a parabola: the line is off by a bit
+    for u in commands:
+        plant.advance(np.array([u]), 0.005)
+    assert plant.late_ticks == 3
+    assert inner.applied[:5] == commands[:5] and inner.applied[8:] == commands[8:]
+    assert inner.applied[5] == 16.0 + (16.0 - 9.0)  # from 3, 4
+    assert inner.applied[6] == 16.0 + 2 * (16.0 - 9.0)  # still from 3, 4: two ahead
+    assert inner.applied[7] == 25.0 + 2 * (25.0 - 16.0)  # from 4, 5 (6's not in)
+    with pytest.raises(ValueError, match="late_at"):
+        LateCommandPlant(inner, 0.0, late_at={3: 0})
 
 
 def test_ideal_pole_with_10_percent_late_commands_tracks_as_without() -> None:

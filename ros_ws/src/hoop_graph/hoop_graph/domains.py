@@ -18,22 +18,29 @@ DOMAIN_ID_MAX = 232  # the largest id Fast DDS's port mapping allows (ROS 2: 0..
 _held: list[int] = []  # lock files of the domains this process holds (kept to its exit)
 
 
+def hold_domain(domain: int) -> bool:
+    """Lock domain's file until this process exits; False if another process holds it (a
+    given id is locked too, so that no claim takes the id of a run that was given it)."""
+    LOCK_DIR.mkdir(exist_ok=True)
+    fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return False
+    _held.append(fd)
+    return True
+
+
 def claim_domain(ids: Sequence[int], fallback: bool = True) -> int:
     """A domain id of `ids` that no other process holds, locked until this process exits
     (starting the search at a pid-dependent place). When every one is taken: that place's
     id if `fallback`, else RuntimeError."""
-    LOCK_DIR.mkdir(exist_ok=True)
     start = os.getpid() % len(ids)
     for i in range(len(ids)):
         domain = ids[(start + i) % len(ids)]
-        fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue
-        _held.append(fd)
-        return domain
+        if hold_domain(domain):
+            return domain
     if not fallback:
         raise RuntimeError(f"every DDS domain of {ids[0]}..{ids[-1]} is held by another "
                            f"process (lock files in {LOCK_DIR}): give one with --domain-id")

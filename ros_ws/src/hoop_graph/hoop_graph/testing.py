@@ -21,7 +21,10 @@ from hoop_graph.contract import GRAPH_QOS
 from hoop_graph.domains import claim_domain
 from hoop_graph.node import BackgroundNode
 
-DOMAIN_IDS = range(1, 100)  # hoop_bringup's own tests use 100..199, hoop-launch 200..232
+# Above ROS 2's portable ids (0..101, what a user gives in ROS_DOMAIN_ID or --domain-id),
+# below the ones hoop-launch claims (200..232): a test never takes a user's id, nor a
+# claimed one (and hoop-launch locks a given id too: `launch.graph_domain`).
+DOMAIN_IDS = range(102, 200)
 
 
 def fresh_domain_id() -> int:
