@@ -520,8 +520,9 @@ class ControlNode(GraphNode):
             publisher.publish(msg)
         self.profile.lap("publish")
         if result.estimate is not None:
-            estimate = contact_estimate(t_ns, result.estimate, result.q_est, result.nu_est,
-                                        self.model)
+            messages[HOOP_CONTACT_STATE] = estimate = contact_estimate(
+                t_ns, result.estimate, result.q_est, result.nu_est, self.model,
+                out=messages.get(HOOP_CONTACT_STATE))
             self.profile.lap("build")
             self._pub_estimate.publish(estimate)
             self.profile.lap("publish")
@@ -606,14 +607,15 @@ class ControlNode(GraphNode):
 
 
 def contact_estimate(t_ns: int, estimate: HoopEstimate, q_est: np.ndarray,
-                     nu_est: np.ndarray, model: HoopPoleModel) -> JointState:
+                     nu_est: np.ndarray, model: HoopPoleModel,
+                     out: JointState | None = None) -> JointState:
     """/hoop/contact_state: q_c, its five rates (constraints (3)-(5)), effort = the
     standard deviations of q_c (when the estimator has a covariance), header.frame_id
-    "stale" for a stale estimate."""
+    "stale" for a stale estimate; out: the message of an earlier tick, refilled."""
     std = None if estimate.covariance is None else np.sqrt(np.diag(estimate.covariance)[:5])
-    msg = joint_state(t_ns, CONTACT_COORDS, estimate.q_c, model.qdot(q_est, nu_est)[:5], std)
-    if estimate.stale:
-        msg.header.frame_id = STALE_FRAME
+    msg = joint_state(t_ns, CONTACT_COORDS, estimate.q_c, model.qdot(q_est, nu_est)[:5], std,
+                      out=out)
+    msg.header.frame_id = STALE_FRAME if estimate.stale else ""
     return msg
 
 

@@ -162,9 +162,9 @@ def matrix_from_quaternion(quat: np.ndarray) -> np.ndarray:
 
 def fill_pose(pose: Pose, R: np.ndarray, p: np.ndarray) -> Pose:
     """Set a geometry_msgs/Pose from (R, p); returns it."""
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+    pose.position.x, pose.position.y, pose.position.z = np.asarray(p, dtype=float).tolist()
     o = pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in quaternion_from_matrix(R))
+    o.x, o.y, o.z, o.w = quaternion_from_matrix(R).tolist()
     return pose
 
 
@@ -186,11 +186,15 @@ def pose_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
     return matrix_from_quaternion(quat), p
 
 
-def pose_stamped(time_ns: int, R: np.ndarray, p: np.ndarray) -> PoseStamped:
-    """PoseStamped in `world` stamped time_ns [ns]."""
-    msg = PoseStamped()
-    msg.header.stamp = stamp(time_ns)
-    msg.header.frame_id = WORLD_FRAME
+def pose_stamped(time_ns: int, R: np.ndarray, p: np.ndarray,
+                 out: PoseStamped | None = None) -> PoseStamped:
+    """PoseStamped in `world` stamped time_ns [ns]; out: one this function built before,
+    refilled in place (as `joint_state`'s)."""
+    msg = out
+    if msg is None:
+        msg = PoseStamped()
+        msg.header.frame_id = WORLD_FRAME
+    set_stamp(msg.header.stamp, time_ns)
     fill_pose(msg.pose, R, p)
     return msg
 
@@ -239,15 +243,19 @@ def pose_estimate_arrays(
 
 
 # ---- wrenches ---------------------------------------------------------------------------------
-def wrench_stamped(time_ns: int, wrench: np.ndarray) -> WrenchStamped:
+def wrench_stamped(time_ns: int, wrench: np.ndarray,
+                   out: WrenchStamped | None = None) -> WrenchStamped:
     """WrenchStamped of a wrench [force [N]; moment [N m]] (6) stamped time_ns [ns], frame
     `world`: the world's axes; the reference point is the publisher's to document (the
-    wrist F/T reading /pole/wrist_wrench: the moment about the pole's centre of mass)."""
-    msg = WrenchStamped()
-    msg.header.stamp = stamp(time_ns)
-    msg.header.frame_id = WORLD_FRAME
+    wrist F/T reading /pole/wrist_wrench: the moment about the pole's centre of mass).
+    out: one this function built before, refilled in place (as `joint_state`'s)."""
+    msg = out
+    if msg is None:
+        msg = WrenchStamped()
+        msg.header.frame_id = WORLD_FRAME
+    set_stamp(msg.header.stamp, time_ns)
     f, m = msg.wrench.force, msg.wrench.torque
-    f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in wrench)
+    f.x, f.y, f.z, m.x, m.y, m.z = np.asarray(wrench, dtype=float).tolist()
     return msg
 
 

@@ -8,7 +8,8 @@ origin) through the 7 joint origins to the grasp point, a SPHERE_LIST at the joi
 its links as CUBE markers (ids ARM_LINKS_ID on: the boxes bounding their collision
 geometry, hoop_core.arm.geometry, at the forward kinematics' placements).
 The markers are built once and only their stamps and poses / points change (message
-construction dominates the cost in Python).
+construction dominates the cost in Python); the orientations of all the posed markers
+come from one batched conversion (scipy's Rotation), the fields are set from lists.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, Pose
 from hoop_graph.contract import WORLD_FRAME
 from hoop_graph.msg_conv import fill_pose, stamp
+from scipy.spatial.transform import Rotation
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -85,22 +87,35 @@ class SceneMarkers:
         """The markers of the state q (SPEC §1 order) at sim time time_ns [ns]."""
         model = self._model
         R_p, o_p = model.pole_pose_world(q)
-        fill_pose(self._pole.pose, R_p, o_p)
-        fill_pose(self._hoop.pose, *model.hoop_pose_world(q))
+        R_h, o_h = model.hoop_pose_world(q)
+        rotations, positions = [R_p, R_h], [o_p, o_h]
+        poses = [self._pole.pose, self._hoop.pose]
         c = R_p @ contact_frame(q[:5], model.params).c + o_p
         position = self._contact.pose.position
-        position.x, position.y, position.z = (float(v) for v in c)
+        position.x, position.y, position.z = c.tolist()
         if self._arm is not None:  # oMi: the joints' placements of pole_pose_world's pass
             data = model.pin_data
             base = -self._arm.arm.reference.translation
             grasp = o_p - self._arm.arm.mount.com_above_grasp * R_p[:, 2]
             origins = [base, *(data.oMi[j].translation for j in self._arm_joints), grasp]
             for point, origin in zip(self._links.points, origins, strict=True):
-                point.x, point.y, point.z = (float(v) for v in origin)
-            placements = box_placements(self._boxes, model.pin_model, data)
-            for marker, placement in zip(self._box_markers, placements, strict=True):
-                fill_pose(marker.pose, placement.rotation, placement.translation)
+                point.x, point.y, point.z = origin.tolist()
+            for placement in box_placements(self._boxes, model.pin_model, data):
+                rotations.append(placement.rotation)
+                positions.append(placement.translation)
+            poses += [marker.pose for marker in self._box_markers]
+        quaternions = Rotation.from_matrix(np.array(rotations)).as_quat(canonical=True)
+        for pose, quaternion, origin in zip(poses, quaternions.tolist(), positions,
+                                            strict=True):
+            _set_pose(pose, quaternion, origin.tolist())
         time = stamp(time_ns)
         for marker in self.array.markers:
             marker.header.stamp = time
         return self.array
+
+
+def _set_pose(pose: Pose, quaternion: list[float], position: list[float]) -> None:
+    """Set a geometry_msgs/Pose from a quaternion (x, y, z, w) and a position [m]."""
+    pose.position.x, pose.position.y, pose.position.z = position
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = quaternion

@@ -5,7 +5,8 @@ Publishes at every control tick k (sim time t_k = k T, stamps exact in ns):
 /pole/joint_states (q_p, qp_dot), /hoop/contact_state_truth (q_c and its rates),
 /hoop/pose_truth (hoop centre and orientation in `world`), /pole/pose_truth (pole
 centre of mass and orientation in `world`, for the vision node's occlusion),
-/hoop/markers (every marker_period), then /clock = t_k. Applies /pole/effort_cmd (u on
+then /clock = t_k, and /hoop/markers (every marker_period, once the tick's own work is
+done: `_publish_markers`). Applies /pole/effort_cmd (u on
 the joint names of q_p) over [t_k, t_k+1] with u held: the plant is
 hoop_core.plant.ModelPlant (the model, integrated by plant_method in steps of at most
 plant_dt), as in hoop_core.closed_loop.
@@ -82,7 +83,7 @@ from hoop_graph.msg_conv import (
     joint_state,
     period_ns,
     pose_stamped,
-    stamp,
+    set_stamp,
     stamp_ns,
     wrench_stamped,
 )
@@ -304,7 +305,8 @@ class SimNode(GraphNode):
         self.u = np.zeros(self.model.m) if s.arm is None else self.plant.applied.copy()
         self._contact = ContactMonitor(self.model, s.friction_coefficient)
         self.k = 0  # tick of the published state
-        self._out: dict[str, JointState] = {}  # the joint-state messages, reused per tick
+        self._out: dict[str, object] = {}  # the state's messages by topic, reused per tick
+        self._clock_msg = Clock()  # /clock, reused per tick
         self.stop_reason: str | None = None
         self._pole_names = self.model.pole_names
         self._pub_wrench = (None if s.arm is None
@@ -381,7 +383,9 @@ class SimNode(GraphNode):
         self.profile.lap("compute")  # the state's kinematics
         # The controller's inputs go out first: its tick starts on them.
         if self._pub_wrench is not None:
-            self._pub_wrench.publish(wrench_stamped(t_ns, self.plant.wrist_wrench))
+            out[POLE_WRIST_WRENCH] = wrench_stamped(t_ns, self.plant.wrist_wrench,
+                                                    out=out.get(POLE_WRIST_WRENCH))
+            self._pub_wrench.publish(out[POLE_WRIST_WRENCH])
         out[POLE_JOINT_STATES] = joint_state(t_ns, self._pole_names, state.q_p, state.qp_dot,
                                              out=out.get(POLE_JOINT_STATES))
         self.profile.lap("build")
@@ -390,19 +394,39 @@ class SimNode(GraphNode):
         out[HOOP_CONTACT_STATE_TRUTH] = joint_state(
             t_ns, CONTACT_COORDS, state.q_c, rates[:len(CONTACT_COORDS)],
             out=out.get(HOOP_CONTACT_STATE_TRUTH))
-        messages = [(self._pub_contact, out[HOOP_CONTACT_STATE_TRUTH]),
-                    (self._pub_pose, pose_stamped(t_ns, *self.model.hoop_pose_world(q))),
-                    (self._pub_pole_pose, pose_stamped(t_ns, *self.model.pole_pose_world(q)))]
-        if self.k % self.settings.marker_ticks == 0:
-            messages.append((self._pub_markers, self._markers.update(q, t_ns)))
-        messages.append((self._pub_clock, Clock(clock=stamp(t_ns))))
+        out[HOOP_POSE_TRUTH] = pose_stamped(t_ns, *self.model.hoop_pose_world(q),
+                                            out=out.get(HOOP_POSE_TRUTH))
+        out[POLE_POSE_TRUTH] = pose_stamped(t_ns, *self.model.pole_pose_world(q),
+                                            out=out.get(POLE_POSE_TRUTH))
+        set_stamp(self._clock_msg.clock, t_ns)
         self.profile.lap("build")
-        for publisher, msg in messages:
-            publisher.publish(msg)
+        for publisher, topic in ((self._pub_contact, HOOP_CONTACT_STATE_TRUTH),
+                                 (self._pub_pose, HOOP_POSE_TRUTH),
+                                 (self._pub_pole_pose, POLE_POSE_TRUTH)):
+            publisher.publish(out[topic])
+        self._pub_clock.publish(self._clock_msg)
         self.profile.lap("publish")
         self.profile.end_tick()
         self._theta_dot = rates[3]
         self._theta_dot_min = min(self._theta_dot_min, rates[3])
+
+    def _publish_markers(self) -> None:
+        """/hoop/markers of the published state, on every marker_ticks-th tick half a
+        marker period after the camera's frames (those ticks are the camera's and the
+        controller's busiest): once the tick's own work is done (realtime: after its
+        integration; lockstep: after the state went out, while the controller computes),
+        off the loop's critical path (on the arm about 1.5 ms to build and as much to
+        publish: before, they delayed the plant's step and the camera on its core). A
+        marker tick integrated with the late-command rule has none: the next state is due
+        then."""
+        ticks = self.settings.marker_ticks
+        if self.k % ticks != ticks // 2:
+            return
+        self.profile.start()
+        markers = self._markers.update(self.q, self.k * self.settings.period_ns)
+        self.profile.lap("build")
+        self._pub_markers.publish(markers)
+        self.profile.lap("publish")
 
     def _final(self) -> bool:
         """The published state is the last one of the run."""
@@ -506,6 +530,7 @@ class SimNode(GraphNode):
                 step = self._integrate(u)
                 if step is not None:
                     self._publish_next(step)
+                    self._publish_markers()
                 self._awaiting_since_ns = self.steady_ns()
             return
         self._commands.add(t_ns // self.settings.period_ns, u)
@@ -514,6 +539,7 @@ class SimNode(GraphNode):
         elif t_ns == tick_ns and self._next is None and not self._final():
             self._next = self._integrate(u)  # published at the next timer tick
             self.profile.lap("compute")
+            self._publish_markers()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:

@@ -60,8 +60,7 @@ def test_first_state_then_one_tick_per_command_then_timeout(sim):
     peer, proc = sim
     model = HoopPoleModel(Params.paper(), "xy_rxry")
     q, nu = initial_state(model)
-    first_state = (POLE_JOINT_STATES, HOOP_CONTACT_STATE_TRUTH, HOOP_POSE_TRUTH, HOOP_MARKERS,
-                   CLOCK)
+    first_state = (POLE_JOINT_STATES, HOOP_CONTACT_STATE_TRUTH, HOOP_POSE_TRUTH, CLOCK)
     assert peer.wait_for(lambda: all(peer.received(t) for t in first_state), 60.0), \
         "no first state"
     assert peer.wait_matched(10.0)
@@ -80,10 +79,7 @@ def test_first_state_then_one_tick_per_command_then_timeout(sim):
     R_msg, p_msg = pose_arrays(pose.pose)
     assert pose.header.frame_id == "world"
     assert np.allclose(p_msg, o_h, atol=1e-12) and np.allclose(R_msg, R, atol=1e-12)
-    (markers,) = peer.received(HOOP_MARKERS)
-    assert [m.type for m in markers.markers] == [Marker.CYLINDER, Marker.LINE_STRIP,
-                                                 Marker.SPHERE]
-    assert all(m.header.frame_id == "world" for m in markers.markers)
+    assert not peer.received(HOOP_MARKERS)  # half a marker period after the frames
     assert stamp_ns(peer.received(CLOCK)[0].clock) == 0
 
     time.sleep(0.5)
@@ -104,6 +100,14 @@ def test_first_state_then_one_tick_per_command_then_timeout(sim):
         assert np.array_equal(state.position, step.q[5:])
         assert np.array_equal(peer.received(HOOP_CONTACT_STATE_TRUTH)[-1].position, step.q[:5])
         assert stamp_ns(peer.received(CLOCK)[-1].clock) == (k + 1) * T_NS
+    # The markers of tick 2 (marker_period 0.02 s: every 4th tick, 2 after the frames'),
+    # once its state went out.
+    assert peer.wait_for(lambda: peer.received(HOOP_MARKERS), 10.0)
+    (markers,) = peer.received(HOOP_MARKERS)
+    assert [m.type for m in markers.markers] == [Marker.CYLINDER, Marker.LINE_STRIP,
+                                                 Marker.SPHERE]
+    assert all(m.header.frame_id == "world" for m in markers.markers)
+    assert {stamp_ns(m.header.stamp) for m in markers.markers} == {2 * T_NS}
     # A stale command (an old stamp) does not advance the plant.
     peer.publish(POLE_EFFORT_CMD, joint_state(0, model.pole_names, effort=np.zeros(4)))
     time.sleep(0.3)
