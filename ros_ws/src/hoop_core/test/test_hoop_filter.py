@@ -312,6 +312,67 @@ def test_a_prior_initializes_the_filter_and_counts_as_fused() -> None:
         f.initialize(T, x, P)
 
 
+class _Spring:
+    """A HoopMotion whose hoop acceleration depends on the state: qh_dd = -stiffness
+    [psi, psi_dot] (Euler end state), each Jacobian evaluation recorded (its state)."""
+
+    def __init__(self, evaluations: list[np.ndarray], stiffness: float = 4.0) -> None:
+        self.evaluations, self.stiffness = evaluations, stiffness
+
+    def acceleration(self, state: np.ndarray) -> np.ndarray:
+        return -self.stiffness * np.array([state[1], state[6]])
+
+    def acceleration_jacobian(self, state: np.ndarray) -> np.ndarray:
+        self.evaluations.append(state.copy())
+        jacobian = np.zeros((2, 7))
+        jacobian[0, 1] = jacobian[1, 6] = -self.stiffness * (1.0 + state[1] ** 2)
+        return jacobian
+
+    def end(self, state: np.ndarray, dt: float) -> np.ndarray:
+        rates = contact_rates(state[1], state[4], state[5], state[6], PARAMS.l_h, PARAMS.r_p)
+        return state + dt * np.concatenate([rates, self.acceleration(state)])
+
+    def after(self, lead: float) -> _Spring:
+        return self
+
+
+@pytest.mark.parametrize("period", [0.0, 0.02])
+def test_acceleration_jacobian_evaluated_once_per_node_or_period(period: float) -> None:
+    """jacobian_period 0: one Jacobian per node, kept when a late frame re-propagates the
+    node (evaluated at the state before the frame); 0.02 s: one per 4 ticks, the later
+    nodes of the period reuse it. The covariance then differs from one evaluated at
+    every node only by the Jacobian's change over the period (here < 2 % on P's
+    diagonal over 60 ticks without frames)."""
+    x = np.concatenate([_measurement(0), [0.8, 0.1]])
+    P = np.diag([1e-6] * 5 + [1e-4] * 2)
+    config = HoopFilterConfig(acceleration_jacobian=True, jacobian_period=period, gate=None)
+    evaluations: list[np.ndarray] = []
+    f = HoopFilter(PARAMS, config)
+    f.initialize(0.0, x, P)
+    for k in range(12):
+        f.predict(k * T, T, _Spring(evaluations))
+        f.state  # noqa: B018 (each node computed as it comes)
+    assert len(evaluations) == (12 if period == 0.0 else 3)
+    before = len(evaluations)
+    assert f.update(8 * T, f.q_c + 1e-4, R5)  # re-propagates the nodes from 8 T
+    f.state  # noqa: B018
+    assert len(evaluations) == before
+    # Coasting 60 ticks: against a Jacobian evaluated at every node.
+    reference = HoopFilter(PARAMS, HoopFilterConfig(acceleration_jacobian=True, gate=None))
+    reference.initialize(0.0, x, P)
+    f = HoopFilter(PARAMS, config)
+    f.initialize(0.0, x, P)
+    for k in range(60):
+        for g in (f, reference):
+            g.predict(k * T, T, _Spring([]))
+            g.state  # noqa: B018
+    np.testing.assert_allclose(np.diag(f.covariance), np.diag(reference.covariance),
+                               rtol=0.02 if period else 1e-12)
+    assert f.jacobian_evaluations == (60 if period == 0.0 else 15)
+    with pytest.raises(ValueError, match="jacobian_period"):
+        HoopFilterConfig(jacobian_period=-0.01)
+
+
 def test_stale_flag_age_and_history_rejection() -> None:
     f = HoopFilter(PARAMS, HoopFilterConfig(stale_after_frames=3, history=0.05))
     f.update(0.0, _measurement(0), R5)

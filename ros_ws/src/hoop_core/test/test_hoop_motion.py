@@ -62,3 +62,31 @@ def test_held_input_motion_follows_the_plant(steady_run) -> None:
         np.testing.assert_allclose(motion.acceleration(x), MODEL.forward_dynamics(
             run.q[k], run.nu[k], run.u[k])[:2], rtol=1e-12)
     assert np.abs(psi_dot_errors).max() < 1e-5
+
+
+def test_acceleration_jacobian_matches_central_differences(steady_run) -> None:
+    """`acceleration_jacobian` (forward differences, the gamma column left at zero) against
+    central differences of `acceleration` with 1000x larger steps, at states of the
+    loop, including a split period (`after`); the gamma column is zero because the hoop's
+    dynamics do not depend on gamma (a ring): a shift of 1 rad moves qh_dd by < 1e-10."""
+    run = steady_run
+    steps = np.array([1e-4, 1e-4, 3e-5, 1e-4, 1e-4, 1e-4, 1e-4])
+    for k in range(40, len(run.t) - 1, 61):
+        x = np.concatenate([run.q[k, :5], run.nu[k, :2]])
+        start, end = (run.q[k, 5:], run.nu[k, 2:]), (run.q[k + 1, 5:], run.nu[k + 1, 2:])
+        for motion in (HeldInputMotion(MODEL, run.u[k], start, end, T),
+                       HeldInputMotion(MODEL, run.u[k], start, end, T).after(0.002)):
+            numeric = np.empty((2, 7))
+            for j, h in enumerate(steps):
+                dx = np.zeros(7)
+                dx[j] = h
+                numeric[:, j] = (motion.acceleration(x + dx)
+                                 - motion.acceleration(x - dx)) / (2 * h)
+            jacobian = motion.acceleration_jacobian(x)
+            np.testing.assert_allclose(jacobian, numeric, rtol=1e-4, atol=1e-5)
+            assert np.abs(jacobian).max() > 1.0  # not a vacuous comparison
+            assert (jacobian[:, 0] == 0.0).all()
+            shifted = x.copy()
+            shifted[0] += 1.0
+            np.testing.assert_allclose(motion.acceleration(shifted), motion.acceleration(x),
+                                       rtol=0, atol=1e-10)

@@ -82,8 +82,12 @@ Pose = tuple[np.ndarray, np.ndarray, np.ndarray]  # (R_wh, o_h, covariance (6, 6
 # the estimate is then consistent (RMS errors below the claimed deviations) and the
 # errors of z_o and phi, which the law turns into psi by k_xi1 / k_xi3 and k_xi2 / k_xi3,
 # are 2.4x and 7x lower (docs/vision.md).
+# The acceleration Jacobian is evaluated once per frame period (0.02 s at 50 Hz) and
+# reused by the period's other nodes (`HoopFilterConfig.jacobian_period`): the control
+# tick costs about half as much, the estimate the same (docs/vision.md, "The Jacobian's
+# cost").
 FILTER_CONFIG = HoopFilterConfig(accel_noise_density=(0.0003, 0.001), gate_when_stale=True,
-                                 acceleration_jacobian=True)
+                                 acceleration_jacobian=True, jacobian_period=0.02)
 # [rad/s]: the estimate is handed to the controller once the standard deviations of
 # (gamma_dot, psi_dot) are both below these (module docstring, "Start").
 START_RATE_STD = (0.05, 0.05)

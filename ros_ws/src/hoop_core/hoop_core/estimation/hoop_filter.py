@@ -44,9 +44,6 @@ from hoop_core.params import Params
 
 _STAMP_EPS = 1e-9  # [s]: stamps closer than this are the same instant
 _ANGLES = list(ANGLE_INDICES)
-# Forward-difference steps of the hoop acceleration's Jacobian [rad, m, rad/s]: about
-# sqrt(machine epsilon) times the state's scale (1 rad, 0.3 m, 1 rad/s).
-_JACOBIAN_STEPS = (1e-7, 1e-7, 3e-8, 1e-7, 1e-7, 1e-7, 1e-7)
 
 
 class HoopMotion(Protocol):
@@ -58,6 +55,9 @@ class HoopMotion(Protocol):
 
     def acceleration(self, x: np.ndarray) -> np.ndarray:
         """qh_dd [rad/s^2] (2,) at the state x (7,) at the start."""
+
+    def acceleration_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """d qh_dd / d x (2, 7) at the state x (7,) at the start."""
 
     def after(self, lead: float) -> HoopMotion:
         """The same motion from lead [s] later in the period."""
@@ -79,9 +79,13 @@ class HoopFilterConfig:
     filter takes any measurement; the camera estimator's re-acquisition rule needs the
     gate on, issue #18); acceleration_jacobian: with a `HoopMotion`, the covariance's
     linearization includes the dependence of its hoop acceleration on the state
-    (forward differences, 7 more evaluations per propagation): the error of the model's
-    acceleration at a wrong state grows the prediction's error, which matters over a
-    run of lost frames (docs/vision.md, "Bursts").
+    (`HoopMotion.acceleration_jacobian`): the error of the model's acceleration at a
+    wrong state grows the prediction's error, which matters over a run of lost frames
+    (docs/vision.md, "Bursts"); jacobian_period [s]: a Jacobian evaluated at a node's
+    time t serves the propagations from the nodes in [t, t + jacobian_period) (0: each
+    node's own, evaluated once; a node propagated again after a late measurement moved
+    its state keeps it), since the Jacobian changes little over a frame period and
+    evaluating it is most of the filter's cost (docs/vision.md, "The Jacobian's cost").
     """
 
     accel_noise_density: tuple[float, float] = (0.05, 0.5)
@@ -94,6 +98,7 @@ class HoopFilterConfig:
     gate: float | None = float(chi2.isf(1e-6, 5))
     gate_when_stale: bool = False
     acceleration_jacobian: bool = False
+    jacobian_period: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("accel_noise_density", "coordinate_noise_density", "initial_nu_h_std"):
@@ -107,6 +112,9 @@ class HoopFilterConfig:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         if self.stale_after_frames < 1:
             raise ValueError(f"stale_after_frames must be >= 1, got {self.stale_after_frames}")
+        if not (math.isfinite(self.jacobian_period) and self.jacobian_period >= 0.0):
+            raise ValueError(f"jacobian_period must be non-negative [s], got "
+                             f"{self.jacobian_period}")
         if self.gate is not None and not self.gate > 0.0:
             raise ValueError(f"gate must be positive or None, got {self.gate}")
 
@@ -114,14 +122,16 @@ class HoopFilterConfig:
 @dataclass
 class _Node:
     """The estimate at time t [s] (x, P; None before the first measurement or until it
-    is computed) and the input v_p held from t for dt [s] (None for the present, the
-    last node)."""
+    is computed), the input v_p held from t for dt [s] (None for the present, the
+    last node) and the acceleration Jacobian its propagation used (the time [s] it was
+    evaluated at, d qh_dd / d x (2, 7); None until then)."""
 
     t: float
     x: np.ndarray | None
     P: np.ndarray | None
     v_p: np.ndarray | HoopMotion | None = None
     dt: float | None = None
+    jacobian: tuple[float, np.ndarray] | None = None
 
 
 class HoopFilter:
@@ -143,6 +153,10 @@ class HoopFilter:
         self.gated_count = 0  # measurements rejected by the innovation gate
         self.last_nis: float = math.nan  # normalized innovation squared of the last update
         self.last_innovation_nis: float = math.nan  # of the last measurement, fused or gated
+        # The last evaluated acceleration Jacobian (t [s], d qh_dd / d x (2, 7)) and the
+        # count of evaluations (config.jacobian_period).
+        self._jacobian: tuple[float, np.ndarray] | None = None
+        self.jacobian_evaluations = 0
 
     # ---- state -------------------------------------------------------------------
     @property
@@ -230,15 +244,26 @@ class HoopFilter:
         if isinstance(motion, np.ndarray):
             return self._step(node.x, node.P, motion, dt)
         x_end = check_vector(motion.end(node.x, dt), 7, "hoop motion's end state")
-        jacobian = None
-        if self.config.acceleration_jacobian:
-            a = motion.acceleration(node.x)
-            jacobian = np.empty((2, 7))
-            for j, h in enumerate(_JACOBIAN_STEPS):
-                x = node.x.copy()
-                x[j] += h
-                jacobian[:, j] = (motion.acceleration(x) - a) / h
+        jacobian = (self._acceleration_jacobian(node, motion)
+                    if self.config.acceleration_jacobian else None)
         return self._step(node.x, node.P, None, dt, jacobian, x_end)
+
+    def _acceleration_jacobian(self, node: _Node, motion: HoopMotion) -> np.ndarray:
+        """d qh_dd / d x (2, 7) for a propagation from `node`: the node's own if it was
+        propagated before (a late measurement moved its state since), else the last
+        one evaluated if that is from [t - jacobian_period, t], else the motion's at the
+        node's state (config.jacobian_period)."""
+        if node.jacobian is None:
+            last = self._jacobian
+            lag = math.inf if last is None else node.t - last[0]
+            if not (-_STAMP_EPS <= lag and (lag <= _STAMP_EPS or
+                                            lag < self.config.jacobian_period - _STAMP_EPS)):
+                jacobian = check_vector(np.ravel(motion.acceleration_jacobian(node.x)), 14,
+                                        "hoop motion's acceleration Jacobian")
+                last = self._jacobian = (node.t, jacobian.reshape(2, 7))
+                self.jacobian_evaluations += 1
+            node.jacobian = last
+        return node.jacobian[1]
 
     def _settle(self, last: int) -> None:
         """Compute the estimates of the nodes up to index `last` that are not."""

@@ -27,6 +27,10 @@ from hoop_core.estimation.hoop_propagator import contact_rates
 from hoop_core.model import HoopPoleModel
 
 PoleState = tuple[np.ndarray, np.ndarray]  # (q_p [m, rad], qp_dot [m/s, rad/s])
+# Forward-difference steps of the hoop acceleration's Jacobian [rad, m, rad/s] along
+# x = [gamma, psi, z_o, theta, phi, gamma_dot, psi_dot]: about sqrt(machine epsilon) times
+# the state's scale (1 rad, 0.3 m, 1 rad/s).
+_JACOBIAN_STEPS = (1e-7, 1e-7, 3e-8, 1e-7, 1e-7, 1e-7, 1e-7)
 
 
 def hermite_pole_state(start: PoleState, end: PoleState, period: float, s: float
@@ -60,8 +64,9 @@ class HeldInputMotion:
     def _pole(self, s: float) -> PoleState:
         return hermite_pole_state(self.start, self.end_pole, self.period, self.offset + s)
 
-    def _rates(self, x: np.ndarray, s: float) -> np.ndarray:
-        q_p, qp_dot = self._pole(s)
+    def _rates(self, x: np.ndarray, pole: PoleState) -> np.ndarray:
+        """d x / dt at the hoop state x (7,) with the pole at `pole`."""
+        q_p, qp_dot = pole
         a = self.model.forward_dynamics(np.concatenate([x[:5], q_p]),
                                         np.concatenate([x[5:], qp_dot]), self.u)[:2]
         p = self.model.params
@@ -69,14 +74,35 @@ class HeldInputMotion:
 
     def acceleration(self, x: np.ndarray) -> np.ndarray:
         """qh_dd [rad/s^2] (2,) at the hoop state x (7,) at this motion's start."""
-        return self._rates(x, 0.0)[5:]
+        return self._rates(x, self._pole(0.0))[5:]
+
+    def acceleration_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """d qh_dd / d x (2, 7) [SI] at the hoop state x (7,) at this motion's start:
+        forward differences of (1)-(2) under u (the pole's state held at the start's),
+        6 evaluations besides the one at x. The column of gamma is exactly zero: the hoop
+        is a ring (inertia axisymmetric about gamma's axis, its centre on it), so the
+        dynamics do not depend on gamma (`test_hoop_motion`)."""
+        q_p, qp_dot = self._pole(0.0)
+        q = np.concatenate([x[:5], q_p])
+        nu = np.concatenate([x[5:], qp_dot])
+        fd = self.model.forward_dynamics
+        a = fd(q, nu, self.u)[:2]
+        jacobian = np.zeros((2, 7))
+        for j in range(1, 7):
+            y, i = (q, j) if j < 5 else (nu, j - 5)
+            saved = y[i]
+            y[i] = saved + _JACOBIAN_STEPS[j]
+            jacobian[:, j] = (fd(q, nu, self.u)[:2] - a) / _JACOBIAN_STEPS[j]
+            y[i] = saved
+        return jacobian
 
     def end(self, x: np.ndarray, dt: float) -> np.ndarray:
         """The hoop state dt [s] after the state x (7,) at this motion's start (RK4)."""
-        k1 = self._rates(x, 0.0)
-        k2 = self._rates(x + 0.5 * dt * k1, 0.5 * dt)
-        k3 = self._rates(x + 0.5 * dt * k2, 0.5 * dt)
-        k4 = self._rates(x + dt * k3, dt)
+        mid = self._pole(0.5 * dt)
+        k1 = self._rates(x, self._pole(0.0))
+        k2 = self._rates(x + 0.5 * dt * k1, mid)
+        k3 = self._rates(x + 0.5 * dt * k2, mid)
+        k4 = self._rates(x + dt * k3, self._pole(dt))
         return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
     def after(self, lead: float) -> HeldInputMotion:
