@@ -5,8 +5,8 @@ Publishes at every control tick k (sim time t_k = k T, stamps exact in ns):
 /pole/joint_states (q_p, qp_dot), /hoop/contact_state_truth (q_c and its rates),
 /hoop/pose_truth (hoop centre and orientation in `world`), /pole/pose_truth (pole
 centre of mass and orientation in `world`, for the vision node's occlusion),
-then /clock = t_k, and /hoop/markers (every marker_period, once the tick's own work is
-done: `_publish_markers`). Applies /pole/effort_cmd (u on
+then /clock = t_k, then /hoop/markers (every marker_period, half a period after the
+camera's frames: `_publish_markers`). Applies /pole/effort_cmd (u on
 the joint names of q_p) over [t_k, t_k+1] with u held: the plant is
 hoop_core.plant.ModelPlant (the model, integrated by plant_method in steps of at most
 plant_dt), as in hoop_core.closed_loop.
@@ -406,23 +406,20 @@ class SimNode(GraphNode):
             publisher.publish(out[topic])
         self._pub_clock.publish(self._clock_msg)
         self.profile.lap("publish")
+        self._publish_markers()
         self.profile.end_tick()
         self._theta_dot = rates[3]
         self._theta_dot_min = min(self._theta_dot_min, rates[3])
 
     def _publish_markers(self) -> None:
-        """/hoop/markers of the published state, on every marker_ticks-th tick half a
-        marker period after the camera's frames (those ticks are the camera's and the
-        controller's busiest): once the tick's own work is done (realtime: after its
-        integration; lockstep: after the state went out, while the controller computes),
-        off the loop's critical path (on the arm about 1.5 ms to build and as much to
-        publish: before, they delayed the plant's step and the camera on its core). A
-        marker tick integrated with the late-command rule has none: the next state is due
-        then."""
+        """/hoop/markers of the published state, after its /clock (the controller computes
+        meanwhile: the plant waits for its command anyway), on every marker_ticks-th tick
+        half a marker period after the camera's frames (on the arm the markers take about
+        1.5 ms to build and as much to publish, the camera's PnP 3 ms per frame on the
+        same core: before, both came on the frame's tick, and the markers before /clock)."""
         ticks = self.settings.marker_ticks
         if self.k % ticks != ticks // 2:
             return
-        self.profile.start()
         markers = self._markers.update(self.q, self.k * self.settings.period_ns)
         self.profile.lap("build")
         self._pub_markers.publish(markers)
@@ -530,7 +527,6 @@ class SimNode(GraphNode):
                 step = self._integrate(u)
                 if step is not None:
                     self._publish_next(step)
-                    self._publish_markers()
                 self._awaiting_since_ns = self.steady_ns()
             return
         self._commands.add(t_ns // self.settings.period_ns, u)
@@ -539,7 +535,6 @@ class SimNode(GraphNode):
         elif t_ns == tick_ns and self._next is None and not self._final():
             self._next = self._integrate(u)  # published at the next timer tick
             self.profile.lap("compute")
-            self._publish_markers()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
