@@ -8,7 +8,7 @@
     plant_dt: 0.005             # s, integration step (at most; at most control_period): hoop_core.plant.PLANT_DT
     plant_method: dopri5        # dopri5 (Dormand-Prince 5th order) | rk4: hoop_core.plant.PLANT_METHOD
     duration: 30.0              # s of sim time; 0 = until stopped
-    command_timeout: 10.0       # s (wall), lockstep: wait for the command of a tick
+    command_timeout: 10.0       # s (wall), lockstep: wait for the command of a tick (realtime: the first)
     late_command: extrapolate   # realtime, a tick whose command is late: hold | extrapolate (hoop_core.late_command)
     initial_state: ""           # NAME=VALUE overrides of the paper's initial state (SPEC section 4)
     marker_period: 0.02         # s (sim) between /hoop/markers

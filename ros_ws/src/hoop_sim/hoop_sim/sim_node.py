@@ -38,11 +38,12 @@ Clock modes (parameter `mode`):
   and the next state goes out at once: the run is deterministic and as fast as the graph
   allows. A command missing for command_timeout (wall) ends the node with exit code 1.
 - realtime: a wall-clock timer paces the ticks at control_period / real_time_factor and
-  publishes the state of each tick on time. The plant integrates [t_k, t_k+1] as soon as
-  the command stamped t_k arrives; if it has not arrived by the next timer tick, the
-  plant integrates then with the command of the late-command rule (parameter
-  late_command, hoop_core.late_command: `extrapolate` the line through the last two
-  commands received, or `hold` the last one; counted: held ticks; a command that comes
+  publishes the state of each tick on time, from the first command on (tick 0 waits for
+  it as in lockstep, for command_timeout at most: `_start_clock`). The plant integrates
+  [t_k, t_k+1] as soon as the command stamped t_k arrives; if it has not arrived by the
+  next timer tick, the plant integrates then with the command of the late-command rule
+  (parameter late_command, hoop_core.late_command: `extrapolate` the line through the
+  last commands received where they are smooth, else `hold` the last one; counted: held ticks; a command that comes
   after its tick is counted late, and still joins the rule's history). Tick period
   jitter and missed timer periods are measured and reported.
 
@@ -166,7 +167,8 @@ SPECS = (
               0.0, 1e6),
     REAL_TIME_FACTOR_SPEC,
     ParamSpec("command_timeout", Parameter.Type.DOUBLE,
-              "lockstep: wall time to wait for the command of a tick", "s", 0.01, 3600.0),
+              "lockstep: wall time to wait for the command of a tick (realtime: for the "
+              "first one)", "s", 0.01, 3600.0),
     ParamSpec("late_command", Parameter.Type.STRING,
               "realtime: the command applied over a tick whose own has not come "
               "(hoop_core.late_command): extrapolate the last two received, or hold the "
@@ -364,14 +366,23 @@ class SimNode(GraphNode):
         )
         self.profile.start()
         self._publish_state()
-        if s.mode == "lockstep":
-            self._awaiting_since_ns = self.steady_ns()
-            self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
-        else:
-            self._tick_timer = self.create_timer(
-                s.control_period / s.real_time_factor, self._realtime_tick,
-                clock=self.steady_clock,
-            )
+        # Both modes wait for the first command (realtime: the wall clock starts once tick
+        # 0 is integrated with it, `_start_clock`).
+        self._awaiting_since_ns = self.steady_ns()
+        self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
+
+    def _start_clock(self) -> None:
+        """Realtime: the wall-clock ticks from now, the state of tick 1 one period on. The
+        controller's first tick is its slowest (its first estimate and QP solve, every
+        code path's first run: 5-8 ms on the arm on a loaded machine, against 2-3 ms
+        later); timed from the state of tick 0 it was late and tick 0 was integrated with
+        the gravity torque held, which on the arm's fast orbit (the wrist at 0.78 of its
+        velocity limit) threw a joint past its limit within 50 ms in 3 of 3 runs."""
+        s = self.settings
+        self._tick_timer = self.create_timer(
+            s.control_period / s.real_time_factor, self._realtime_tick,
+            clock=self.steady_clock,
+        )
 
     def _publish_state(self) -> None:
         """Publish the state of tick k: the controller's inputs first, /clock last."""
@@ -486,12 +497,12 @@ class SimNode(GraphNode):
 
     # ---- lockstep -----------------------------------------------------------------------------
     def _watchdog(self) -> None:
-        if self.exit_code is not None:
-            return
+        if self.exit_code is not None or self._tick_timer is not None:
+            return  # realtime: the wall clock runs; late commands are the rule's
         waited = self.steady_ns() - self._awaiting_since_ns
         if waited > self.settings.command_timeout * 1e9:
             self.fail(
-                f"lockstep: no {self._command_topic} for t = "
+                f"{self.settings.mode}: no {self._command_topic} for t = "
                 f"{self.k * self.settings.control_period:.3f} s within "
                 f"{self.settings.command_timeout:g} s "
                 f"({self.count_publishers(self._command_topic)} "
@@ -535,6 +546,8 @@ class SimNode(GraphNode):
         elif t_ns == tick_ns and self._next is None and not self._final():
             self._next = self._integrate(u)  # published at the next timer tick
             self.profile.lap("compute")
+            if self._tick_timer is None and self._next is not None:
+                self._start_clock()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
