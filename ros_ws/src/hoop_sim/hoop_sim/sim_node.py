@@ -43,9 +43,9 @@ Clock modes (parameter `mode`):
   [t_k, t_k+1] as soon as the command stamped t_k arrives; if it has not arrived by the
   next timer tick, the plant integrates then with the command of the late-command rule
   (parameter late_command, hoop_core.late_command: `extrapolate` the line through the
-  last commands received where they are smooth, else `hold` the last one; counted: held ticks; a command that comes
-  after its tick is counted late, and still joins the rule's history). Tick period
-  jitter and missed timer periods are measured and reported.
+  last commands received where they are smooth, else `hold` the last one; counted: held
+  ticks; a command that comes after its tick is counted late, and still joins the rule's
+  history). Tick period jitter and missed timer periods are measured and reported.
 
 Before the first tick the node waits for the subscribers named in wait_for_subscribers
 (the controller, the vision node, the recorder): nothing is lost at the start. The run ends
