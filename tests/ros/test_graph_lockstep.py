@@ -102,6 +102,8 @@ def test_every_topic_recorded_at_its_rate(lockstep):
         expected = n_ticks if rate == 200.0 else (n_ticks - 1) // 4 + 1
         if topic == "/hoop/pose_estimate":  # the last frame is due 10 ms after the end
             expected -= 1
+        if topic == "/hoop/markers":  # on k = 2 mod 4: half a period after the frames
+            expected = (n_ticks - 1 - 2) // 4 + 1
         assert s.size == expected, topic
     for topic in ("/pole/wrist_wrench", "/arm/effort_cmd"):  # arm mode only
         assert info[topic]["count"] == 0
