@@ -489,8 +489,6 @@ class ControlNode(GraphNode):
         started = time.perf_counter_ns()
         self.profile.start()
         result = self.tick.step(k, q_p, qp_dot)
-        if result.safe_hold_began is not None:
-            self._say_safe_hold()
         if result.out is None:
             self._stop(result.stop_reason)
             return
@@ -505,8 +503,6 @@ class ControlNode(GraphNode):
                 return
             tau = shaped.tau
             self.tick.applied(shaped.u_applied)  # the QP at a limit: what was applied
-            for event in self.arm.controller.events():
-                self.get_logger().warning(event)
         t_ns = k * self.settings.period_ns
         self.profile.lap("compute")
         # What the plant waits for goes out first (the arm's torques, else u), then the
@@ -524,8 +520,9 @@ class ControlNode(GraphNode):
             publisher.publish(msg)
         self.profile.lap("publish")
         if result.estimate is not None:
-            estimate = contact_estimate(t_ns, result.estimate, result.q_est, result.nu_est,
-                                        self.model)
+            messages[HOOP_CONTACT_STATE] = estimate = contact_estimate(
+                t_ns, result.estimate, result.q_est, result.nu_est, self.model,
+                out=messages.get(HOOP_CONTACT_STATE))
             self.profile.lap("build")
             self._pub_estimate.publish(estimate)
             self.profile.lap("publish")
@@ -533,6 +530,13 @@ class ControlNode(GraphNode):
         self._last_tick = k
         self._commands += 1
         self._step_times_ns.append(time.perf_counter_ns() - started)
+        # Logs and diagnostics after the commands: the safe hold's first tick said so
+        # before them and its command came two ticks late (the soak, docs/ros_graph.md).
+        if self.arm is not None:
+            for event in self.arm.controller.events():
+                self.get_logger().warning(event)
+        if result.safe_hold_began is not None:
+            self._say_safe_hold()
 
     def _enter_safe_hold(self, why: str, k: int, q_p: np.ndarray) -> None:
         """Pole states silent (realtime): from now on hold the pole still at q_p."""
@@ -603,14 +607,15 @@ class ControlNode(GraphNode):
 
 
 def contact_estimate(t_ns: int, estimate: HoopEstimate, q_est: np.ndarray,
-                     nu_est: np.ndarray, model: HoopPoleModel) -> JointState:
+                     nu_est: np.ndarray, model: HoopPoleModel,
+                     out: JointState | None = None) -> JointState:
     """/hoop/contact_state: q_c, its five rates (constraints (3)-(5)), effort = the
     standard deviations of q_c (when the estimator has a covariance), header.frame_id
-    "stale" for a stale estimate."""
+    "stale" for a stale estimate; out: the message of an earlier tick, refilled."""
     std = None if estimate.covariance is None else np.sqrt(np.diag(estimate.covariance)[:5])
-    msg = joint_state(t_ns, CONTACT_COORDS, estimate.q_c, model.qdot(q_est, nu_est)[:5], std)
-    if estimate.stale:
-        msg.header.frame_id = STALE_FRAME
+    msg = joint_state(t_ns, CONTACT_COORDS, estimate.q_c, model.qdot(q_est, nu_est)[:5], std,
+                      out=out)
+    msg.header.frame_id = STALE_FRAME if estimate.stale else ""
     return msg
 
 

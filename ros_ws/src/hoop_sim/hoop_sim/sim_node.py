@@ -5,7 +5,8 @@ Publishes at every control tick k (sim time t_k = k T, stamps exact in ns):
 /pole/joint_states (q_p, qp_dot), /hoop/contact_state_truth (q_c and its rates),
 /hoop/pose_truth (hoop centre and orientation in `world`), /pole/pose_truth (pole
 centre of mass and orientation in `world`, for the vision node's occlusion),
-/hoop/markers (every marker_period), then /clock = t_k. Applies /pole/effort_cmd (u on
+then /clock = t_k, then /hoop/markers (every marker_period, half a period after the
+camera's frames: `_publish_markers`). Applies /pole/effort_cmd (u on
 the joint names of q_p) over [t_k, t_k+1] with u held: the plant is
 hoop_core.plant.ModelPlant (the model, integrated by plant_method in steps of at most
 plant_dt), as in hoop_core.closed_loop.
@@ -37,13 +38,14 @@ Clock modes (parameter `mode`):
   and the next state goes out at once: the run is deterministic and as fast as the graph
   allows. A command missing for command_timeout (wall) ends the node with exit code 1.
 - realtime: a wall-clock timer paces the ticks at control_period / real_time_factor and
-  publishes the state of each tick on time. The plant integrates [t_k, t_k+1] as soon as
-  the command stamped t_k arrives; if it has not arrived by the next timer tick, the
-  plant integrates then with the command of the late-command rule (parameter
-  late_command, hoop_core.late_command: `extrapolate` the line through the last two
-  commands received, or `hold` the last one; counted: held ticks; a command that comes
-  after its tick is counted late, and still joins the rule's history). Tick period
-  jitter and missed timer periods are measured and reported.
+  publishes the state of each tick on time, from the first command on (tick 0 waits for
+  it as in lockstep, for command_timeout at most: `_start_clock`). The plant integrates
+  [t_k, t_k+1] as soon as the command stamped t_k arrives; if it has not arrived by the
+  next timer tick, the plant integrates then with the command of the late-command rule
+  (parameter late_command, hoop_core.late_command: `extrapolate` the line through the
+  last commands received where they are smooth, else `hold` the last one; counted: held
+  ticks; a command that comes after its tick is counted late, and still joins the rule's
+  history). Tick period jitter and missed timer periods are measured and reported.
 
 Before the first tick the node waits for the subscribers named in wait_for_subscribers
 (the controller, the vision node, the recorder): nothing is lost at the start. The run ends
@@ -82,7 +84,7 @@ from hoop_graph.msg_conv import (
     joint_state,
     period_ns,
     pose_stamped,
-    stamp,
+    set_stamp,
     stamp_ns,
     wrench_stamped,
 )
@@ -165,7 +167,8 @@ SPECS = (
               0.0, 1e6),
     REAL_TIME_FACTOR_SPEC,
     ParamSpec("command_timeout", Parameter.Type.DOUBLE,
-              "lockstep: wall time to wait for the command of a tick", "s", 0.01, 3600.0),
+              "lockstep: wall time to wait for the command of a tick (realtime: for the "
+              "first one)", "s", 0.01, 3600.0),
     ParamSpec("late_command", Parameter.Type.STRING,
               "realtime: the command applied over a tick whose own has not come "
               "(hoop_core.late_command): extrapolate the last two received, or hold the "
@@ -304,7 +307,8 @@ class SimNode(GraphNode):
         self.u = np.zeros(self.model.m) if s.arm is None else self.plant.applied.copy()
         self._contact = ContactMonitor(self.model, s.friction_coefficient)
         self.k = 0  # tick of the published state
-        self._out: dict[str, JointState] = {}  # the joint-state messages, reused per tick
+        self._out: dict[str, object] = {}  # the state's messages by topic, reused per tick
+        self._clock_msg = Clock()  # /clock, reused per tick
         self.stop_reason: str | None = None
         self._pole_names = self.model.pole_names
         self._pub_wrench = (None if s.arm is None
@@ -362,14 +366,23 @@ class SimNode(GraphNode):
         )
         self.profile.start()
         self._publish_state()
-        if s.mode == "lockstep":
-            self._awaiting_since_ns = self.steady_ns()
-            self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
-        else:
-            self._tick_timer = self.create_timer(
-                s.control_period / s.real_time_factor, self._realtime_tick,
-                clock=self.steady_clock,
-            )
+        # Both modes wait for the first command (realtime: the wall clock starts once tick
+        # 0 is integrated with it, `_start_clock`).
+        self._awaiting_since_ns = self.steady_ns()
+        self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
+
+    def _start_clock(self) -> None:
+        """Realtime: the wall-clock ticks from now, the state of tick 1 one period on. The
+        controller's first tick is its slowest (its first estimate and QP solve, every
+        code path's first run: 5-8 ms on the arm on a loaded machine, against 2-3 ms
+        later); timed from the state of tick 0 it was late and tick 0 was integrated with
+        the gravity torque held, which on the arm's fast orbit (the wrist at 0.78 of its
+        velocity limit) threw a joint past its limit within 50 ms in 3 of 3 runs."""
+        s = self.settings
+        self._tick_timer = self.create_timer(
+            s.control_period / s.real_time_factor, self._realtime_tick,
+            clock=self.steady_clock,
+        )
 
     def _publish_state(self) -> None:
         """Publish the state of tick k: the controller's inputs first, /clock last."""
@@ -381,7 +394,9 @@ class SimNode(GraphNode):
         self.profile.lap("compute")  # the state's kinematics
         # The controller's inputs go out first: its tick starts on them.
         if self._pub_wrench is not None:
-            self._pub_wrench.publish(wrench_stamped(t_ns, self.plant.wrist_wrench))
+            out[POLE_WRIST_WRENCH] = wrench_stamped(t_ns, self.plant.wrist_wrench,
+                                                    out=out.get(POLE_WRIST_WRENCH))
+            self._pub_wrench.publish(out[POLE_WRIST_WRENCH])
         out[POLE_JOINT_STATES] = joint_state(t_ns, self._pole_names, state.q_p, state.qp_dot,
                                              out=out.get(POLE_JOINT_STATES))
         self.profile.lap("build")
@@ -390,19 +405,36 @@ class SimNode(GraphNode):
         out[HOOP_CONTACT_STATE_TRUTH] = joint_state(
             t_ns, CONTACT_COORDS, state.q_c, rates[:len(CONTACT_COORDS)],
             out=out.get(HOOP_CONTACT_STATE_TRUTH))
-        messages = [(self._pub_contact, out[HOOP_CONTACT_STATE_TRUTH]),
-                    (self._pub_pose, pose_stamped(t_ns, *self.model.hoop_pose_world(q))),
-                    (self._pub_pole_pose, pose_stamped(t_ns, *self.model.pole_pose_world(q)))]
-        if self.k % self.settings.marker_ticks == 0:
-            messages.append((self._pub_markers, self._markers.update(q, t_ns)))
-        messages.append((self._pub_clock, Clock(clock=stamp(t_ns))))
+        out[HOOP_POSE_TRUTH] = pose_stamped(t_ns, *self.model.hoop_pose_world(q),
+                                            out=out.get(HOOP_POSE_TRUTH))
+        out[POLE_POSE_TRUTH] = pose_stamped(t_ns, *self.model.pole_pose_world(q),
+                                            out=out.get(POLE_POSE_TRUTH))
+        set_stamp(self._clock_msg.clock, t_ns)
         self.profile.lap("build")
-        for publisher, msg in messages:
-            publisher.publish(msg)
+        for publisher, topic in ((self._pub_contact, HOOP_CONTACT_STATE_TRUTH),
+                                 (self._pub_pose, HOOP_POSE_TRUTH),
+                                 (self._pub_pole_pose, POLE_POSE_TRUTH)):
+            publisher.publish(out[topic])
+        self._pub_clock.publish(self._clock_msg)
         self.profile.lap("publish")
+        self._publish_markers()
         self.profile.end_tick()
         self._theta_dot = rates[3]
         self._theta_dot_min = min(self._theta_dot_min, rates[3])
+
+    def _publish_markers(self) -> None:
+        """/hoop/markers of the published state, after its /clock (the controller computes
+        meanwhile: the plant waits for its command anyway), on every marker_ticks-th tick
+        half a marker period after the camera's frames (on the arm the markers take about
+        1.5 ms to build and as much to publish, the camera's PnP 3 ms per frame on the
+        same core: before, both came on the frame's tick, and the markers before /clock)."""
+        ticks = self.settings.marker_ticks
+        if self.k % ticks != ticks // 2:
+            return
+        markers = self._markers.update(self.q, self.k * self.settings.period_ns)
+        self.profile.lap("build")
+        self._pub_markers.publish(markers)
+        self.profile.lap("publish")
 
     def _final(self) -> bool:
         """The published state is the last one of the run."""
@@ -465,12 +497,12 @@ class SimNode(GraphNode):
 
     # ---- lockstep -----------------------------------------------------------------------------
     def _watchdog(self) -> None:
-        if self.exit_code is not None:
-            return
+        if self.exit_code is not None or self._tick_timer is not None:
+            return  # realtime: the wall clock runs; late commands are the rule's
         waited = self.steady_ns() - self._awaiting_since_ns
         if waited > self.settings.command_timeout * 1e9:
             self.fail(
-                f"lockstep: no {self._command_topic} for t = "
+                f"{self.settings.mode}: no {self._command_topic} for t = "
                 f"{self.k * self.settings.control_period:.3f} s within "
                 f"{self.settings.command_timeout:g} s "
                 f"({self.count_publishers(self._command_topic)} "
@@ -514,6 +546,8 @@ class SimNode(GraphNode):
         elif t_ns == tick_ns and self._next is None and not self._final():
             self._next = self._integrate(u)  # published at the next timer tick
             self.profile.lap("compute")
+            if self._tick_timer is None and self._next is not None:
+                self._start_clock()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
