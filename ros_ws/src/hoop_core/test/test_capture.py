@@ -14,7 +14,7 @@ import pytest
 from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
 from hoop_core.closed_loop import run_closed_loop
-from hoop_core.control.backstepping import backstepping_law
+from hoop_core.control.backstepping import BacksteppingGains, backstepping_law
 from hoop_core.control.capture import (
     CaptureConfig,
     ContactGuard,
@@ -118,6 +118,56 @@ def test_governor_holds_its_references_over_a_limited_period() -> None:
     assert free.update(0.005, 0.0, 0.0)[0] > 0.8 and free.held_updates == 0
 
 
+def test_governor_widens_the_climb_saturation_then_removes_it() -> None:
+    """The climb saturation S starts at its start, widens at its rate (monotone, bounded
+    steps, held with the references), and is removed (None: the law's f_psi) once it
+    reaches its end; a start on the orbit has none at all."""
+    config = CaptureConfig(climb_saturation_start=0.2, climb_saturation_rate=0.5,
+                           climb_saturation_end=1.0)
+    governor = ReferenceGovernor(1.0, 0.3, config, xi1_saturation=0.02)
+    governor.update(0.0, 0.9, 0.25)
+    climbs, t = [governor.climb], 0.0
+    assert climbs[0] == 0.2
+    governor.hold()
+    governor.update(0.01, 0.0, 0.0)
+    assert governor.climb == 0.2  # held over a limited period
+    t = 0.01
+    while governor.climb is not None:
+        t += 0.01
+        governor.update(t, 0.0, 0.0)
+        if governor.climb is not None:
+            assert 0.0 < governor.climb - climbs[-1] <= 0.5 * 0.01 + 1e-12
+            assert governor.climb < 1.0
+            climbs.append(governor.climb)
+    assert t == pytest.approx(0.01 + 0.8 / 0.5, abs=0.011)
+    orbit = ReferenceGovernor(1.0, 0.3, config, xi1_saturation=0.02)
+    orbit.update(0.0, 1.0, 0.3, on_orbit=True)
+    assert orbit.climb is None and orbit.settled
+
+
+def test_climb_saturation_bounds_the_height_terms_of_f_psi() -> None:
+    """With S, the height terms of f_psi's numerator (19), k_xi1 xi_1 + k_xi2 xi_2, are
+    S tanh(./S): at most S whatever the height and phi errors, the psi loop's k_xi3 xi_3
+    untouched; near the orbit (small errors) f_psi is the law's."""
+    l_h = PARAMS.l_h
+    law = BacksteppingGains(GAMMA_DOT_D, 0.3)
+    climb = dataclasses.replace(law, climb_saturation=0.2)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        psi, phi = rng.uniform(-0.3, 0.3, 2)
+        q_c = np.array([0.0, psi, rng.uniform(0.0, 0.6), 0.0, phi])
+        nu_h = np.array([rng.uniform(0.8, 1.5), rng.uniform(-1.0, 1.0)])
+        out = backstepping_law(q_c, nu_h, climb, l_h)
+        numerator = -out.f_psi * l_h * math.cos(phi) * math.cos(psi) / nu_h[0]
+        height = numerator - l_h * math.sin(phi) * math.sin(psi) ** 2 - 4.0 * out.xi[2]
+        assert abs(height) <= 0.2 + 1e-12
+        unsaturated = backstepping_law(q_c, nu_h, law, l_h)
+        np.testing.assert_array_equal(out.xi, unsaturated.xi)
+    near = np.array([0.0, 1e-4, 0.3 + 1e-4, 0.0, -1e-4]), np.array([GAMMA_DOT_D, 1e-3])
+    assert backstepping_law(*near, climb, l_h).f_psi == pytest.approx(
+        backstepping_law(*near, law, l_h).f_psi, rel=1e-3)  # S tanh(x / S) - x ~ x^3 / 3 S^2
+
+
 def test_lqr_handover_waits_on_the_orbit_then_ramps_monotonically() -> None:
     config = CaptureConfig(lqr_gamma_scale=0.1, handover_settle=1.0, handover_time=2.0)
     handover = LqrHandover(1.0, 0.3, config)
@@ -203,7 +253,8 @@ def test_the_tick_holds_the_governor_when_the_actuators_limit(model: HoopPoleMod
 
 def test_capture_config_rejects_bad_values() -> None:
     for bad in ({"gamma_dot_rate": 0.0}, {"normal_min": -1.0}, {"z_rate": math.nan},
-                {"facets": 2}, {"friction_max": math.inf}):
+                {"facets": 2}, {"friction_max": math.inf}, {"climb_saturation_start": 0.0},
+                {"climb_saturation_rate": -1.0}, {"climb_saturation_end": math.nan}):
         with pytest.raises(ValueError, match="capture"):
             CaptureConfig(**bad)
 

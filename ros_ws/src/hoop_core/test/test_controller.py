@@ -79,9 +79,11 @@ def test_npfl_gives_qh_dd_equal_to_v_p_whatever_u_q(model: HoopPoleModel) -> Non
 
 def test_analytic_f_psi_dot_matches_finite_difference(model: HoopPoleModel) -> None:
     """Along the NPFL closed loop (qh_dd = v_p exactly), d/dt f_psi equals the central
-    difference of f_psi, for the printed and the saturated law."""
-    for saturation in (None, 0.02):
-        gains = BacksteppingGains(GAMMA_DOT_D, 0.3, xi1_saturation=saturation)
+    difference of f_psi, for the printed and the saturated law, and with the capture's
+    climb saturation."""
+    for saturation, climb in ((None, None), (0.02, None), (0.02, 0.2), (None, 0.05)):
+        gains = BacksteppingGains(GAMMA_DOT_D, 0.3, xi1_saturation=saturation,
+                                  climb_saturation=climb)
         for q, nu in _states(model, 5, 4):
             out = backstepping_law(q[:5], nu[:2], gains, PARAMS.l_h)
             # the hoop's own kinematics only: integrate the contact coordinates exactly

@@ -107,8 +107,12 @@ class ArmScenario:
 # pole's zero dynamics keep asking the arm's wrists for more than they can do (the torque
 # QP saturated in most ticks for 10 s, the hoop sinking); the softer one lets them lag
 # while the hoop is caught, but on the orbit it costs 0.90 / 0.89 of the effort / velocity
-# limits against the working law's 0.81 / 0.78, hence the hand-over.
-ARM_CAPTURE = CaptureConfig(lqr_gamma_scale=0.1)
+# limits against the working law's 0.81 / 0.78, hence the hand-over. And the height terms
+# of f_psi saturated as a whole at S = 0.2 m, widened at 0.05 m/s (`climb_saturation_*`):
+# a hoop launched low and sinking (phi > 0) otherwise asks psi_dot of 2-3 rad/s at once,
+# the wrists saturate for seconds and psi swings +-0.1 rad about a mean that decides the
+# launch by luck (docs/capture.md, "Where it failed").
+ARM_CAPTURE = CaptureConfig(lqr_gamma_scale=0.1, climb_saturation_start=0.2)
 
 
 def with_arm_capture(config: ControllerConfig, capture: CaptureConfig = ARM_CAPTURE

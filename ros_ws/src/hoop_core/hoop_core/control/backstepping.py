@@ -22,7 +22,11 @@ class BacksteppingGains:
     """Targets and gains of (16)-(22).
 
     gamma_dot_d [rad/s], z_od [m]; k_eta1, k_eta2 [1/s]; k_xi = (k_xi1, k_xi2, k_xi3);
-    xi1_saturation: delta [m] of delta tanh(xi_1/delta) in f_psi, or None as printed.
+    xi1_saturation: delta [m] of delta tanh(xi_1/delta) in f_psi, or None as printed;
+    climb_saturation: S [m] of the height terms of f_psi's numerator (19) saturated as a
+    whole, S tanh((k_xi1 xi_1 + k_xi2 xi_2) / S) (a nested saturation: the demand of the
+    height loop on psi bounded, the psi loop's own k_xi3 xi_3 not), or None as printed
+    (the capture governor's, `hoop_core.control.capture`).
     """
 
     gamma_dot_d: float
@@ -31,6 +35,7 @@ class BacksteppingGains:
     k_eta2: float = 10.0
     k_xi: tuple[float, float, float] = (40.0, 40.0, 4.0)
     xi1_saturation: float | None = 0.02
+    climb_saturation: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("gamma_dot_d", "k_eta1", "k_eta2"):
@@ -41,8 +46,10 @@ class BacksteppingGains:
             raise ValueError(f"z_od must be finite, got {self.z_od}")
         if len(self.k_xi) != 3 or not all(math.isfinite(k) and k > 0.0 for k in self.k_xi):
             raise ValueError(f"k_xi must be three positive gains, got {self.k_xi}")
-        if self.xi1_saturation is not None and not self.xi1_saturation > 0.0:
-            raise ValueError(f"xi1_saturation must be positive or None, got {self.xi1_saturation}")
+        for name in ("xi1_saturation", "climb_saturation"):
+            value = getattr(self, name)
+            if value is not None and not value > 0.0:
+                raise ValueError(f"{name} must be positive or None, got {value}")
 
 
 @dataclass(frozen=True)
@@ -84,7 +91,14 @@ def backstepping_law(
     else:  # SPEC §7.1: saturated xi_1, differentiated exactly
         th = math.tanh(xi1 / delta)
         xi1_f, xi1_f_dot = delta * th, (1.0 - th * th) * z_o_dot
-    numerator = l_h * sphi * spsi**2 + k1 * xi1_f + k2 * xi2 + k3 * xi3
+    climb_gain = 1.0  # d(saturated climb terms) / d(climb terms)
+    if gains.climb_saturation is None:
+        numerator = l_h * sphi * spsi**2 + k1 * xi1_f + k2 * xi2 + k3 * xi3
+    else:  # the height terms saturated as a whole
+        s_c = gains.climb_saturation
+        th_c = math.tanh((k1 * xi1_f + k2 * xi2) / s_c)
+        climb_gain = 1.0 - th_c * th_c
+        numerator = l_h * sphi * spsi**2 + s_c * th_c + k3 * xi3
     denominator = l_h * cphi * cpsi
     f_psi = -numerator * gamma_dot / denominator  # (19)
     eta1 = gamma_dot - gains.gamma_dot_d  # (18)
@@ -92,8 +106,8 @@ def backstepping_law(
     v_p1 = -gains.k_eta1 * eta1  # (22), and gamma_dd = v_p1 in d/dt f_psi
     numerator_dot = (
         l_h * (cphi * phi_dot * spsi**2 + 2.0 * sphi * spsi * cpsi * psi_dot)
-        + k1 * xi1_f_dot
-        + k2 * (-l_h * cphi * phi_dot)
+        + climb_gain * k1 * xi1_f_dot
+        + climb_gain * k2 * (-l_h * cphi * phi_dot)
         + k3 * l_h * (-sphi * phi_dot * spsi + cphi * cpsi * psi_dot)
     )
     denominator_dot = -l_h * (sphi * phi_dot * cpsi + cphi * spsi * psi_dot)

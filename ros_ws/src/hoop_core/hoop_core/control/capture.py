@@ -7,7 +7,10 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   start at the launch state and move towards the orbit's at bounded rates, and the
   saturation delta of xi_1 in f_psi (SPEC §7.1) grows from a small start to the law's, so
   that the law's error terms, and with them the accelerations it asks, stay small while
-  the launch transient settles. Each reference moves monotonically and never passes its
+  the launch transient settles; optionally (the arm's strategy) the height terms of
+  f_psi's numerator as a whole are saturated too, at a level that widens until it is
+  removed (a nested saturation: what the height and phi errors may ask of psi bounded).
+  Each reference moves monotonically and never passes its
   target (a start on the orbit, where the arm's strategy's hand-over band says so: at the
   targets at once). While the actuators cannot apply the law's input (TALOS's arm at a joint limit,
   the torque QP's nearest feasible motion: `ControlTick.applied`), `hold` keeps the
@@ -54,6 +57,11 @@ class CaptureConfig:
     xi1_saturation_start [m]: the law's delta of delta tanh(xi_1 / delta) in f_psi at the
     start (None: the law's own from the start), moved to the law's own at
     xi1_saturation_rate [m/s] (a gentle climb while the launch transient settles);
+    climb_saturation_start [m]: S of the nested saturation of f_psi's height terms,
+    S tanh((k_xi1 xi_1 + k_xi2 xi_2) / S) (`BacksteppingGains.climb_saturation`: the
+    demand of the height and phi errors on psi bounded, the psi loop's k_xi3 xi_3 not;
+    None: off), widened at climb_saturation_rate [m/s] and removed (the law's f_psi) once
+    it reaches climb_saturation_end [m];
     lqr_gamma_scale: the pole LQR's gamma_scale during the capture (None: the law's own
     design throughout); handover_band: (|z_o - z_od| [m], |gamma_dot - gamma_dot_d|
     [rad/s], |psi| and |phi| [rad]) inside which the hoop counts as on the orbit;
@@ -74,6 +82,9 @@ class CaptureConfig:
     z_rate: float | None = None
     xi1_saturation_start: float | None = 0.005
     xi1_saturation_rate: float = 0.01
+    climb_saturation_start: float | None = None
+    climb_saturation_rate: float = 0.05
+    climb_saturation_end: float = 2.0
     lqr_gamma_scale: float | None = None
     handover_band: tuple[float, float, float] = (0.005, 0.02, 0.01)
     handover_settle: float = 1.0
@@ -87,8 +98,9 @@ class CaptureConfig:
     slack_weight: float = 1e6
 
     def __post_init__(self) -> None:
-        for name in ("gamma_dot_rate", "xi1_saturation_rate", "normal_min", "friction_max",
-                     "hoop_weight", "slack_weight"):
+        for name in ("gamma_dot_rate", "xi1_saturation_rate", "climb_saturation_rate",
+                     "climb_saturation_end", "normal_min", "friction_max", "hoop_weight",
+                     "slack_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive and finite, got {value}")
@@ -100,7 +112,8 @@ class CaptureConfig:
                 math.isfinite(b) and b > 0.0 for b in self.handover_band):
             raise ValueError(f"capture handover_band must be three positive bounds, got "
                              f"{self.handover_band}")
-        for name in ("z_rate", "xi1_saturation_start", "lqr_gamma_scale"):
+        for name in ("z_rate", "xi1_saturation_start", "climb_saturation_start",
+                     "lqr_gamma_scale"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive or None, got {value}")
@@ -133,13 +146,14 @@ class ReferenceGovernor:
         self.gamma_dot_ref = math.nan
         self.z_ref = math.nan
         self.delta: float | None = math.nan
+        self.climb: float | None = math.nan
         self._t = math.nan
         self._hold = False
         self.held_updates = 0  # updates whose references were held (`hold`)
 
     def reset(self) -> None:
         """Forget the references: the next update starts them afresh."""
-        self.gamma_dot_ref = self.z_ref = self.delta = self._t = math.nan
+        self.gamma_dot_ref = self.z_ref = self.delta = self.climb = self._t = math.nan
         self._hold = False
 
     def hold(self) -> None:
@@ -152,7 +166,7 @@ class ReferenceGovernor:
     def settled(self) -> bool:
         """True once the references have reached their targets."""
         return (self.gamma_dot_ref == self.gamma_dot_d and self.z_ref == self.z_od
-                and self.delta == self.xi1_saturation)
+                and self.delta == self.xi1_saturation and self.climb is None)
 
     def update(self, t: float, gamma_dot: float, z_o: float, on_orbit: bool = False
                ) -> tuple[float, float]:
@@ -163,13 +177,14 @@ class ReferenceGovernor:
         config = self.config
         if math.isnan(self._t) and on_orbit:
             self.gamma_dot_ref, self.z_ref = self.gamma_dot_d, self.z_od
-            self.delta = self.xi1_saturation
+            self.delta, self.climb = self.xi1_saturation, None
         elif math.isnan(self._t):
             self.gamma_dot_ref = gamma_dot
             self.z_ref = z_o if config.z_rate is not None else self.z_od
             start = config.xi1_saturation_start
             self.delta = (self.xi1_saturation if start is None or self.xi1_saturation is None
                           else start)
+            self.climb = config.climb_saturation_start
         else:
             dt = t - self._t
             if not dt >= 0.0:
@@ -184,6 +199,10 @@ class ReferenceGovernor:
             if self.delta is not None and self.xi1_saturation is not None:
                 self.delta = _towards(self.delta, self.xi1_saturation,
                                       config.xi1_saturation_rate * dt)
+            if self.climb is not None:
+                self.climb += config.climb_saturation_rate * dt
+                if self.climb >= config.climb_saturation_end:
+                    self.climb = None
         self._t = t
         self._hold = False
         return self.gamma_dot_ref, self.z_ref

@@ -128,7 +128,8 @@ class HoopController:
             on_orbit = self.handover is not None and self.handover.on_orbit(q, nu)
             gamma_dot_ref, z_ref = self.governor.update(t, nu.item(0), q.item(2), on_orbit)
             gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref,
-                            xi1_saturation=self.governor.delta)
+                            xi1_saturation=self.governor.delta,
+                            climb_saturation=self.governor.climb)
         hoop = backstepping_law(q[:5], nu[:2], gains, self.model.params.l_h)
         u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
         if self.stabilizer is None:
