@@ -4,9 +4,15 @@ each, judged by SPEC §8's verdict; the rate with its Wilson 95 % interval.
     .venv/bin/python bench/capture_study.py --plant ideal --law capture -n 40 --duration 30
     .venv/bin/python bench/capture_study.py --plant arm --law capture -n 20
     .venv/bin/python bench/capture_study.py --plant mujoco --law capture -n 20
+    .venv/bin/python bench/capture_study.py --plant arm --arm-strategy -n 8 \
+        --estimator camera --cold-start                     # the camera from a cold start
 
 Draw i of seed s is `hoop_core.launch_set.launch_draw(model, gamma_dot_d, s, i)`; `--paper`
-runs the paper's own start (SPEC §4; on the arm with the scenario's spin) instead.
+runs the paper's own start (SPEC §4; on the arm with the scenario's spin) instead. On the
+arm, `--arm-strategy` takes the arm's strategy `ARM_CAPTURE` (with the `--set` changes)
+instead of `CaptureConfig`'s defaults, and `--estimator camera --cold-start` runs the
+camera estimator handed nothing (`run_arm_closed_loop(handover=False)`: the pole held
+until the estimate is good, then the law; seed `--camera-seed`).
 Writes one JSON line per trial (the start, the verdict's figures, time to capture, the
 guard's counters, on the arm the peak limit ratios) to `--out`, prints the rate.
 """
@@ -72,6 +78,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
                         help="CaptureConfig fields (floats; 'none' for None)")
     parser.add_argument("--out", type=Path, default=None, help="JSON lines of the trials")
+    parser.add_argument("--arm-strategy", action="store_true",
+                        help="arm: ARM_CAPTURE with the --set changes")
+    parser.add_argument("--estimator", choices=("truth_samples", "camera"),
+                        default="truth_samples", help="arm: the hoop estimator")
+    parser.add_argument("--cold-start", action="store_true",
+                        help="arm, camera: nothing handed over (the cold start)")
+    parser.add_argument("--camera-seed", type=int, default=0)
     args = parser.parse_args(argv)
     changes = {}
     for item in args.set:
@@ -82,7 +95,10 @@ def main(argv: list[str] | None = None) -> int:
     capture = CaptureConfig(**changes)
     if args.plant == "arm":
         from hoop_core.arm.closed_loop import run_arm_closed_loop
-        from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
+        from hoop_core.arm.feasibility import ARM_CAPTURE, ARM_SCENARIOS, DEFAULT_ARM_SCENARIO
+
+        if args.arm_strategy:
+            capture = dataclasses.replace(ARM_CAPTURE, **changes)
 
         scenario = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
         gamma_dot_d, z_od = scenario.gamma_dot_d, scenario.z_od
@@ -103,10 +119,14 @@ def main(argv: list[str] | None = None) -> int:
             q0, nu0 = launch_draw(model, gamma_dot_d, args.seed, i)
         started = time.perf_counter()
         record: dict[str, object] = {"index": i, "plant": args.plant, "law": args.law,
+                                     "estimator": args.estimator,
+                                     "cold_start": args.cold_start,
                                      "q0": q0[:5].tolist(), "nu0": nu0[:2].tolist()}
         if args.plant == "arm":
             arm_run = run_arm_closed_loop(scenario, args.duration, start=(q0, nu0),
-                                          controller_config=config)
+                                          controller_config=config, estimator=args.estimator,
+                                          seed=args.camera_seed,
+                                          handover=not args.cold_start)
             run = arm_run.run
             try:
                 usage = arm_run.usage()
