@@ -282,7 +282,7 @@ def test_degraded_reaction_softens_ramps_back_and_holds() -> None:
     safe hold's turn (DegradedHold, saying since when)."""
     nominal = ControllerConfig.preset("default", 1.0).backstepping
     reaction = DegradedReaction(nominal, DegradedPolicy(gain_scale=0.5, recovery=0.5,
-                                                        hold_after=1.0))
+                                                        hold_after=1.0, start_scale=1.0))
     assert reaction.gains(0.0, False) is nominal
     soft = reaction.gains(0.005, True)
     assert soft.k_eta1 == 0.5 * nominal.k_eta1 and soft.k_eta2 == 0.5 * nominal.k_eta2
@@ -300,9 +300,25 @@ def test_degraded_reaction_softens_ramps_back_and_holds() -> None:
     with pytest.raises(DegradedHold, match="since t = 1.000 s"):
         reaction.gains(2.01, True)
     for bad in ({"gain_scale": 0.0}, {"gain_scale": 1.5}, {"recovery": -1.0},
-                {"hold_after": 0.0}):
-        with pytest.raises(ValueError):
+                {"hold_after": 0.0}, {"start_scale": 0.0}, {"start_recovery": math.inf}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
             DegradedPolicy(**bad)
+
+
+def test_degraded_reaction_starts_soft_and_a_degraded_spell_keeps_the_start_ramp() -> None:
+    """The default policy: the gains at the first estimate are start_scale (0.3) times
+    the nominal ones, climbing linearly to them over start_recovery (1 s) from that
+    first estimate (whenever it comes); a degraded tick during the climb pauses it (no
+    lower gains: gain_scale 1); after it, the nominal gains."""
+    nominal = ControllerConfig.preset("default", 1.0).backstepping
+    reaction = DegradedReaction(nominal)
+    assert reaction.gains(0.4, False).k_eta1 == pytest.approx(0.3 * nominal.k_eta1)
+    assert reaction.gains(0.9, False).k_xi[0] == pytest.approx(0.65 * nominal.k_xi[0])
+    assert reaction.gains(1.0, True).k_eta2 == pytest.approx(0.65 * nominal.k_eta2)
+    assert reaction.gains(1.2, False).k_eta1 == pytest.approx(0.79 * nominal.k_eta1)
+    assert reaction.gains(1.49, False).k_eta1 < nominal.k_eta1
+    assert reaction.gains(1.51, False) is nominal
+    assert reaction.gains(5.0, True) is nominal  # gain_scale 1: the law as it is
 
 
 class _FlaggedTruth(TruthSampleEstimator):
@@ -343,14 +359,15 @@ def test_closed_loop_reacts_to_the_flag() -> None:
                                estimator=_FlaggedTruth(model, start, end), reaction=reaction)
 
     plain = loop(None)
-    soft = loop(DegradedReaction(config.backstepping, DegradedPolicy(gain_scale=0.5)))
+    soft = loop(DegradedReaction(config.backstepping, DegradedPolicy(gain_scale=0.5,
+                                                                     start_scale=1.0)))
     t = soft.t
     flagged = (t >= 0.3 - 1e-9) & (t < 0.5 - 1e-9)
     assert np.array_equal(soft.extra["degraded"], flagged)
     before = t < 0.3 - 1e-9
     np.testing.assert_array_equal(soft.extra["v_p"][before], plain.extra["v_p"][before])
     assert not np.allclose(soft.extra["v_p"][flagged], plain.extra["v_p"][flagged])
-    kept = loop(DegradedReaction(config.backstepping))
+    kept = loop(DegradedReaction(config.backstepping, DegradedPolicy(start_scale=1.0)))
     np.testing.assert_array_equal(kept.extra["v_p"], plain.extra["v_p"])
     held = loop(DegradedReaction(config.backstepping, DegradedPolicy(hold_after=0.1)),
                 end=1.0)
@@ -378,9 +395,10 @@ def test_tick_policy_rides_a_burst_on_the_camera_and_holds_a_lasting_degraded_sp
     burst = {"start": math.inf, "end": math.inf, "stale_start": 0.3, "stale_end": 0.55}
     np.testing.assert_array_equal(loop("camera", **burst).u, plain.u)
     held = loop("truth_samples", **burst)
+    plain_truth = loop("truth_samples", start=math.inf, end=math.inf)  # no reaction
     after = held.t > 0.5 + 1e-9
-    assert np.array_equal(held.u[~after], plain.u[~after])
-    assert not np.allclose(held.u[after], plain.u[after])
+    assert np.array_equal(held.u[~after], plain_truth.u[~after])
+    assert not np.allclose(held.u[after], plain_truth.u[after])
     assert tick_policy("camera", config.backstepping, 5.0)[0] == 5.0
     lasting = loop("camera", duration=3.6, start=0.3, end=math.inf)
     assert lasting.stop_reason.startswith("safe hold: hoop estimate degraded for 3.00")

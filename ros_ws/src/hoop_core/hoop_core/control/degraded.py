@@ -17,6 +17,13 @@ more than `hold_after` seconds hands the pole to the safe hold
 (`hoop_core.control.safe_hold`): the estimate has not come back, the loop stops acting
 on it and says why.
 
+The start is softened too: the law's first estimate may come late (a burst over the
+first frames: 20 % of the time in the bursts study), when the hoop, left alone, swings
+(|psi| 0.4-0.5 rad, |psi_dot| up to 3 rad/s) far from the paper's start; the full gains
+then drove psi past pi/2 within 0.3 s (docs/vision.md, "Bursts in the spin-up"). So the
+gains begin at `start_scale` at the first estimate and climb linearly to the nominal
+ones over `start_recovery` seconds (a climb paused by degraded ticks).
+
 `DegradedReaction.gains(t, degraded)` is called once per control tick, before the
 controller's step, with the tick's time and the estimate's flag; it returns the gains
 for the step, or raises `DegradedHold` when the hold takes over.
@@ -38,19 +45,31 @@ class DegradedHold(RuntimeError):
 class DegradedPolicy:
     """gain_scale in (0, 1]: factor on the backstepping gains while degraded; recovery
     [s] >= 0: back to the full gains once the estimate is good (linear ramp);
-    hold_after [s] > 0: degraded this long -> safe hold (inf: never)."""
+    hold_after [s] > 0: degraded this long -> safe hold (inf: never); start_scale in
+    (0, 1] and start_recovery [s] >= 0: the factor at the first estimate and the ramp
+    from it to 1 (module docstring)."""
 
     gain_scale: float = 1.0
     recovery: float = 0.5
     hold_after: float = 3.0
+    start_scale: float = 0.3
+    start_recovery: float = 1.0
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.gain_scale <= 1.0:
-            raise ValueError(f"gain_scale must lie in (0, 1], got {self.gain_scale}")
-        if not (math.isfinite(self.recovery) and self.recovery >= 0.0):
-            raise ValueError(f"recovery must be non-negative [s], got {self.recovery}")
+        for name in ("gain_scale", "start_scale"):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must lie in (0, 1], got {getattr(self, name)}")
+        for name in ("recovery", "start_recovery"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"{name} must be non-negative [s], got "
+                                 f"{getattr(self, name)}")
         if not self.hold_after > 0.0:
             raise ValueError(f"hold_after must be positive [s], got {self.hold_after}")
+
+
+def _ramp(low: float, duration: float) -> float:
+    """The rate [1/s] of a linear climb from low to 1 in duration [s] (inf: at once)."""
+    return math.inf if duration == 0.0 or low == 1.0 else (1.0 - low) / duration
 
 
 def scaled_gains(gains: BacksteppingGains, scale: float) -> BacksteppingGains:
@@ -63,12 +82,14 @@ def scaled_gains(gains: BacksteppingGains, scale: float) -> BacksteppingGains:
 @dataclass
 class DegradedReaction:
     """The reaction of one run (module docstring): `nominal` gains, the `policy`;
-    `scale` is the factor of the last tick, `degraded_since` [s] when the current
-    degraded spell began (None: not degraded), `ticks_degraded` counts them."""
+    `scale` is the factor of the last tick (NaN before the first), `degraded_since`
+    [s] when the current degraded spell began (None: not degraded), `ticks_degraded`
+    counts them."""
 
     nominal: BacksteppingGains
     policy: DegradedPolicy = field(default_factory=DegradedPolicy)
-    scale: float = field(default=1.0, init=False)
+    scale: float = field(default=math.nan, init=False)
+    _rate: float = field(default=math.inf, init=False)  # [1/s] of the ramp back to 1
     degraded_since: float | None = field(default=None, init=False)
     ticks_degraded: int = field(default=0, init=False)
     _t: float | None = field(default=None, init=False)
@@ -78,6 +99,9 @@ class DegradedReaction:
         degraded; DegradedHold once degraded for longer than policy.hold_after."""
         p = self.policy
         dt = 0.0 if self._t is None else t - self._t
+        if self._t is None:  # the first estimate: the start's ramp
+            self.scale = p.start_scale
+            self._rate = _ramp(p.start_scale, p.start_recovery)
         self._t = t
         if degraded:
             self.ticks_degraded += 1
@@ -86,11 +110,11 @@ class DegradedReaction:
             if t - self.degraded_since > p.hold_after:
                 raise DegradedHold(f"hoop estimate degraded for {t - self.degraded_since:.3f} s "
                                    f"(since t = {self.degraded_since:.3f} s)")
-            self.scale = p.gain_scale
+            if p.gain_scale < self.scale:  # (a start's lower ramp goes on)
+                self.scale, self._rate = p.gain_scale, _ramp(p.gain_scale, p.recovery)
         else:
             self.degraded_since = None
-            step = math.inf if p.recovery == 0.0 else (1.0 - p.gain_scale) * dt / p.recovery
-            self.scale = min(1.0, self.scale + step)
+            self.scale = min(1.0, self.scale + self._rate * dt) if self.scale < 1.0 else 1.0
         return self.nominal if self.scale == 1.0 else scaled_gains(self.nominal, self.scale)
 
 

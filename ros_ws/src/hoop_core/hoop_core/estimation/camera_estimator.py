@@ -38,16 +38,32 @@ hand-over from an estimate that ran before the run (a run that starts on a stead
 orbit: its hoop was launched and watched before t = 0); with rate standard deviations
 below start_rate_std the estimate is there at once (`handover_prior`).
 
+The rates come from frames close together: a frame exposed more than
+start_max_gap_frames frame periods after the filter's last fused one, before the rates
+are known, restarts the filter on it (`FrameCounters.start_restarts`); and each
+frame fused before then runs the start again from its first frame with the rates'
+prior centred on the estimate's rates (one Gauss-Newton step of an iterated filter:
+the prediction between the frames is then linearized near the truth, not at the
+prior's 0 rad/s). Across a longer
+gap (a burst at the start) the hoop, uncontrolled, swings through a large angle: the
+two frames' rates then rest on a linearization over that swing, 5-15 standard
+deviations off what the covariance claims (docs/vision.md, "Bursts in the spin-up"),
+and the law, handed that estimate, lost the hoop.
+
 Bursts of lost frames (issue #18; docs/vision.md, "Bursts"):
 - the filter's covariance grows with the model's sensitivity to the state while no
   frame comes (`HoopFilterConfig.acceleration_jacobian`), and its innovation gate stays
   on when it is stale (`gate_when_stale`): the first frames after a burst are checked
   against a prediction whose uncertainty is honest;
 - re-acquisition: a frame the gate rejects starts a candidate track (`HoopFilter.
-  restarted`: a filter started on that frame, predicted under the same inputs). The
+  restarted`: a filter started on that frame, its rates' prior centred on the main
+  filter's (the point its prediction is linearized at; their deviation stays the
+  prior's), predicted under the same inputs). The
   next frames go to both: one the main filter accepts drops the candidate (the rejected
   frame was an outlier); one the main filter rejects but the candidate's own gate
-  accepts extends it; one both reject starts a new candidate on it. When
+  accepts extends it if it comes within start_max_gap_frames frame periods of the
+  candidate's last (its rates come from its frames, as at the start); one both reject
+  starts a new candidate on it. When
   reacquire_frames consecutive frames rejected by the main filter are consistent with
   the candidate (its first and the next reacquire_frames - 1), the candidate replaces
   the filter (`FrameCounters.reacquired`): the prediction had drifted away and the
@@ -100,6 +116,9 @@ START_RATE_STD = (0.05, 0.05)
 DEGRADED_STD = (math.inf, 0.01, 0.004, math.inf, 0.01, 0.02, 0.2)
 DEGRADED_CLEAR = 0.5  # the flag clears once every deviation is below this x its bound
 REACQUIRE_FRAMES = 3  # consecutive gated but mutually consistent frames that reset the filter
+# Frame periods: the longest gap between two frames that start the rates (module
+# docstring, "Start"): one lost frame between them.
+START_MAX_GAP_FRAMES = 2
 # The standard deviations of a running camera estimate [rad, m, rad/s] (q_c then nu_h):
 # about the filter's RMS errors over the last 10 s of the paper's 30 s run on the camera
 # (docs/vision.md), rounded up.
@@ -142,6 +161,7 @@ class FrameCounters:
     gated: int = 0
     history_rejected: int = 0
     reacquired: int = 0
+    start_restarts: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """The counters by name."""
@@ -171,7 +191,8 @@ class CameraHoopEstimator:
     standard deviations below which the estimate is given out; prior: the filter's
     state at the first tick (None: from the first fused frame); degraded_std (7) and
     degraded_clear: the degraded flag's bounds; reacquire_frames: the re-acquisition
-    rule's count (module docstring)."""
+    rule's count; start_max_gap_frames: the longest gap [frame periods] between the
+    frames that give the rates (module docstring)."""
 
     model: HoopPoleModel
     control_period: float
@@ -183,6 +204,7 @@ class CameraHoopEstimator:
     degraded_std: tuple[float, ...] = DEGRADED_STD
     degraded_clear: float = DEGRADED_CLEAR
     reacquire_frames: int = REACQUIRE_FRAMES
+    start_max_gap_frames: int = START_MAX_GAP_FRAMES
     counters: FrameCounters = field(default_factory=FrameCounters, init=False)
     last_fused: list[tuple[int, ContactMeasurement]] = field(default_factory=list, init=False)
 
@@ -200,6 +222,9 @@ class CameraHoopEstimator:
             raise ValueError(f"degraded_clear must lie in (0, 1], got {self.degraded_clear}")
         if self.reacquire_frames < 1:
             raise ValueError(f"reacquire_frames must be >= 1, got {self.reacquire_frames}")
+        if self.start_max_gap_frames < 1:
+            raise ValueError(f"start_max_gap_frames must be >= 1, got "
+                             f"{self.start_max_gap_frames}")
         self.latency_ticks = latency_ticks(self.latency, T)
         frame_period = self.ticks_per_frame * T
         # Room for the latency and a late frame of two more periods in realtime.
@@ -224,6 +249,8 @@ class CameraHoopEstimator:
         self._degraded = False
         self._candidate: HoopFilter | None = None  # the re-acquisition's track
         self._candidate_frames = 0  # consecutive gated frames consistent with it
+        # (exposure [s], measurement) fused since the start, until the rates are known
+        self._start_frames: list[tuple[float, ContactMeasurement]] = []
 
     # ---- inputs ---------------------------------------------------------------------
     def advance(self, k: int, v_p: np.ndarray,
@@ -349,32 +376,70 @@ class CameraHoopEstimator:
         except ValueError:
             c.ik_rejected += 1  # not a contact configuration: an outlier frame
             return
-        f = self.filter
-        rejected, gated = f.rejected_count, f.gated_count
         self._last_update = k_e
         t_e = k_e * self.control_period
+        f = self.filter
+        if not self.ready and f.initialized and self._far(f, t_e):
+            self.filter = f.restarted(t_e, meas.q_c, meas.covariance)  # the first of a pair
+            self.filter.rejected_count, self.filter.gated_count = f.rejected_count, f.gated_count
+            self._candidate = None
+            self._start_frames = [(t_e, meas)]
+            c.start_restarts += 1
+            c.fused += 1
+            self.last_fused.append((k_e, meas))
+            return
+        rejected, gated = f.rejected_count, f.gated_count
         if f.update(t_e, meas.q_c, meas.covariance):
             c.fused += 1
             self.last_fused.append((k_e, meas))
             self._candidate = None
+            if not self._ready:
+                self._start_frames.append((t_e, meas))
+                self._iterate_start()
         c.history_rejected += f.rejected_count - rejected
         c.gated += f.gated_count - gated
         if f.gated_count > gated:
             self._reacquire(t_e, meas)
+
+    def _iterate_start(self) -> None:
+        """Before the rates are known: the filter again from the first of the frames fused
+        since the start, its rates' prior centred on the current estimate's (the point
+        the prediction is linearized at), and the other frames fused again (module
+        docstring, "Start"; one Gauss-Newton step of an iterated filter)."""
+        frames = self._start_frames
+        if len(frames) < 2:
+            return
+        (t_first, first), rest = frames[0], frames[1:]
+        try:
+            other = self.filter.restarted(t_first, first.q_c, first.covariance,
+                                          initial_nu_h=self.filter.nu_h)
+            if all(other.update(t, m.q_c, m.covariance) for t, m in rest):
+                other.rejected_count = self.filter.rejected_count
+                other.gated_count = self.filter.gated_count
+                self.filter = other
+        except (ValueError, np.linalg.LinAlgError):
+            pass  # outside the history, or a diverged prediction: keep the filter
+
+    def _far(self, f: HoopFilter, t_e: float) -> bool:
+        """The exposure t_e [s] is more than start_max_gap_frames frame periods after
+        the filter f's last fused measurement (module docstring, "Start")."""
+        gap = self.start_max_gap_frames * self.ticks_per_frame * self.control_period
+        return t_e - f.last_fused_time > gap + _TICK_EPS * self.control_period
 
     def _reacquire(self, t_e: float, meas: ContactMeasurement) -> None:
         """The main filter gated the measurement exposed at t_e [s]: the re-acquisition
         rule (module docstring)."""
         candidate = self._candidate
         try:
-            extends = candidate is not None and candidate.update(t_e, meas.q_c,
-                                                                 meas.covariance)
+            extends = (candidate is not None and not self._far(candidate, t_e)
+                       and candidate.update(t_e, meas.q_c, meas.covariance))
         except (ValueError, np.linalg.LinAlgError):
             extends = False  # the candidate diverged: start a new one on this frame
         if extends:
             self._candidate_frames += 1
         else:
-            self._candidate = candidate = self.filter.restarted(t_e, meas.q_c, meas.covariance)
+            self._candidate = candidate = self.filter.restarted(
+                t_e, meas.q_c, meas.covariance, initial_nu_h=self.filter.nu_h)
             self._candidate_frames = 1
         if self._candidate_frames >= self.reacquire_frames:
             candidate.rejected_count = self.filter.rejected_count

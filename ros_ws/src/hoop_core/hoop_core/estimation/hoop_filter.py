@@ -31,7 +31,7 @@ before anyone read it is never computed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -194,6 +194,12 @@ class HoopFilter:
     def covariance(self) -> np.ndarray:
         """Covariance (7, 7) of the state now."""
         return self._head().P.copy()
+
+    @property
+    def last_fused_time(self) -> float:
+        """Exposure time [s] of the last fused measurement (or the prior's time; NaN if
+        none)."""
+        return math.nan if self._last_accepted is None else self._last_accepted
 
     @property
     def age_of_last_measurement(self) -> float:
@@ -398,21 +404,27 @@ class HoopFilter:
         self._last_accepted = t_exposure
         return True
 
-    def restarted(self, t_exposure: float, q_c_meas: np.ndarray, R_meas: np.ndarray
-                  ) -> HoopFilter:
+    def restarted(self, t_exposure: float, q_c_meas: np.ndarray, R_meas: np.ndarray,
+                  initial_nu_h: np.ndarray | None = None) -> HoopFilter:
         """A new filter of the same config started by the measurement (q_c_meas (5,),
         R_meas (5, 5)) exposed at t_exposure [s] (within the history, at most the
         filter time) as the first measurement starts one (the rates from the prior
-        initial_nu_h +- initial_nu_h_std), then predicted to the present under this
+        initial_nu_h +- initial_nu_h_std; initial_nu_h [rad/s] (2,) replaces the
+        config's mean, e.g. rates estimated before: the point the next frames'
+        prediction is linearized at), then predicted to the present under this
         filter's inputs since t_exposure: a new track for the measurements this one's
-        gate rejects (the camera estimator's re-acquisition). ValueError outside the
-        history."""
+        gate rejects (the camera estimator's re-acquisition), or the start again.
+        ValueError outside the history."""
         if not self._nodes or not (self._nodes[0].t - _STAMP_EPS <= t_exposure
                                    <= self.time + _STAMP_EPS):
             raise ValueError(f"restart at t = {t_exposure:.6f} s: outside the filter's "
                              "history")
+        config = self.config
+        if initial_nu_h is not None:
+            config = replace(config, initial_nu_h=tuple(check_vector(initial_nu_h, 2,
+                                                                      "initial_nu_h")))
         i = self._node_at(t_exposure)
-        other = HoopFilter(self.params, self.config)
+        other = HoopFilter(self.params, config)
         other._nodes = [_Node(n.t, None, None, n.v_p, n.dt) for n in self._nodes[i:]]
         other._current = 1
         other.update(t_exposure, q_c_meas, R_meas)  # the first: initializes it
