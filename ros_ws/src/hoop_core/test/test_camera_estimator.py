@@ -201,6 +201,66 @@ def test_the_estimate_waits_for_its_rates_and_they_match_their_covariance(seed) 
     assert camera.estimator.core.counters.gated == 0
 
 
+@pytest.fixture(scope="module")
+def swinging_run() -> tuple[HoopPoleModel, Trajectory]:
+    """1.1 s of the paper's start with u = 0 held throughout (no estimate: the first
+    frames lost in a burst): the hoop, left alone, swings (|psi| to 0.5 rad, psi_dot to
+    3 rad/s: the bursts study's failed starts, docs/vision.md)."""
+    model = HoopPoleModel(PARAMS, "xy_rxry")
+    config = ControllerConfig.preset("default", paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h))
+
+    class Blind:  # no hoop estimate ever: the loop holds u = 0
+        def __init__(self) -> None:
+            self.estimator = self
+
+        def deliver(self, k, q, nu) -> None:
+            pass
+
+        def step(self, k, v_p, command=None):
+            return None
+
+    run = run_closed_loop(model, HoopController(model, config), *initial_state(model), 1.1,
+                          record_contact=False, estimator=Blind())
+    assert (run.u == 0.0).all() and np.abs(run.nu[200:, 1]).max() > 1.0
+    return model, run
+
+
+def test_a_late_start_on_a_swinging_hoop_gives_consistent_rates(swinging_run) -> None:
+    """The first frames at 1.0 s, the hoop swinging (psi_dot 2.1 rad/s, psi_dd about 30
+    rad/s^2): the estimate from the second frame on has rates within 3 standard
+    deviations of the truth, and so at every tick after it (the start's Gauss-Newton
+    step: its prediction linearized at the estimated rates, not at the prior's 0; the
+    plain filter was 0.3-0.6 rad/s off in psi_dot against a claimed 0.045, 7-15
+    deviations, in the bursts study's failed starts)."""
+    model, run = swinging_run
+    schedule = {k_e + 2: [(k_e, "exact")] for k_e in range(200, 220, TPF)}
+    est, estimates = drive(model, run, schedule, ticks=220)
+    first = next(k for k, e in enumerate(estimates) if e is not None)
+    assert first == 206  # the second frame (exposed at tick 204), 2 ticks late
+    for k in range(first, 220):
+        e = estimates[k]
+        std = np.sqrt(np.diag(e.covariance)[5:])
+        assert (np.abs(e.nu_h - run.nu[k, :2]) < 3.0 * std).all(), (k, e.nu_h, run.nu[k, :2])
+    assert est.counters.gated == 0 and est.counters.start_restarts == 0
+
+
+def test_the_rates_start_from_frames_close_together(swinging_run) -> None:
+    """A frame at 1.0 s, then none until 1.06 s (3 frame periods later): the second frame
+    restarts the start (no rates from a pair so far apart: `start_restarts`), the third
+    (one period later) gives the rates, within 3 deviations; a candidate of the
+    re-acquisition is extended only by frames as close (the same rule)."""
+    model, run = swinging_run
+    schedule = {k_e + 2: [(k_e, "exact")] for k_e in (200, 212, 216)}
+    est, estimates = drive(model, run, schedule, ticks=220)
+    assert est.counters.start_restarts == 1 and est.counters.fused == 3
+    assert all(e is None for e in estimates[:218])
+    e = estimates[218]
+    std = np.sqrt(np.diag(e.covariance)[5:])
+    assert (np.abs(e.nu_h - run.nu[218, :2]) < 3.0 * std).all()
+    with pytest.raises(ValueError, match="start_max_gap_frames"):
+        CameraHoopEstimator(model, T, TPF, 0.01, start_max_gap_frames=0)
+
+
 def test_a_handover_prior_gives_the_estimate_from_the_first_tick(truth_run) -> None:
     """A prior (a run started on its orbit): the estimate at tick 0 is the prior, fresh;
     the frames correct it as usual; an unsure prior (rates +- 1 rad/s) waits for frames."""

@@ -373,6 +373,32 @@ def test_acceleration_jacobian_evaluated_once_per_node_or_period(period: float) 
         HoopFilterConfig(jacobian_period=-0.01)
 
 
+def test_restarted_filter_takes_the_rates_prior_given() -> None:
+    """restarted: a new filter started on the measurement, its rates' prior mean the
+    config's (0) or the one given (the camera estimator's start iteration and candidates),
+    their deviation the config's; predicted to the present under the same inputs; a
+    restart outside the history or a prior of the wrong size is refused."""
+    f = HoopFilter(PARAMS, HoopFilterConfig(gate=None))
+    for k in range(12):
+        if k % 4 == 0:
+            f.update(k * T, _measurement(k // 4), R5)
+        f.predict(k * T, T, np.zeros(2))
+    z = _measurement(3)
+    plain = f.restarted(12 * T, z, R5)
+    given = f.restarted(12 * T, z, R5, initial_nu_h=np.array([0.9, -0.3]))
+    np.testing.assert_array_equal(plain.state, np.concatenate([z, [0.0, 0.0]]))
+    np.testing.assert_array_equal(given.state, np.concatenate([z, [0.9, -0.3]]))
+    np.testing.assert_allclose(np.sqrt(np.diag(given.covariance)[5:]), [2.0, 2.0])
+    assert given.last_fused_time == pytest.approx(12 * T) and not given.stale
+    earlier = f.restarted(8 * T, _measurement(2), R5, initial_nu_h=np.array([0.9, -0.3]))
+    assert earlier.time == pytest.approx(12 * T)  # predicted to the present
+    assert earlier.nu_h[0] == pytest.approx(0.9, abs=1e-12)  # v_p = 0: gamma_dot kept
+    with pytest.raises(ValueError, match="initial_nu_h"):
+        f.restarted(12 * T, z, R5, initial_nu_h=np.zeros(3))
+    with pytest.raises(ValueError, match="history"):
+        f.restarted(-1.0, z, R5)
+
+
 def test_stale_flag_age_and_history_rejection() -> None:
     f = HoopFilter(PARAMS, HoopFilterConfig(stale_after_frames=3, history=0.05))
     f.update(0.0, _measurement(0), R5)
