@@ -300,17 +300,19 @@ def test_degraded_reaction_softens_ramps_back_and_holds() -> None:
     with pytest.raises(DegradedHold, match="since t = 1.000 s"):
         reaction.gains(2.01, True)
     for bad in ({"gain_scale": 0.0}, {"gain_scale": 1.5}, {"recovery": -1.0},
-                {"hold_after": 0.0}, {"start_scale": 0.0}, {"start_recovery": math.inf}):
+                {"hold_after": 0.0}, {"start_scale": 0.0}, {"start_recovery": math.inf},
+                {"late_start": -0.1}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             DegradedPolicy(**bad)
 
 
-def test_degraded_reaction_starts_soft_and_a_degraded_spell_keeps_the_start_ramp() -> None:
-    """The default policy: the gains at the first estimate are start_scale (0.3) times
-    the nominal ones, climbing linearly to them over start_recovery (1 s) from that
-    first estimate (whenever it comes); a degraded tick during the climb pauses it (no
-    lower gains: gain_scale 1); after it, the nominal gains."""
+def test_degraded_reaction_starts_soft_when_late_and_a_degraded_spell_pauses_the_ramp() -> None:
+    """The default policy: a first estimate on time (by late_start, 0.1 s) gets the
+    nominal gains; a late one (0.4 s) start_scale (0.3) times them, climbing linearly to
+    them over start_recovery (1 s); a degraded tick during the climb pauses it (no lower
+    gains: gain_scale 1); after it, the nominal gains."""
     nominal = ControllerConfig.preset("default", 1.0).backstepping
+    assert DegradedReaction(nominal).gains(0.03, False) is nominal
     reaction = DegradedReaction(nominal)
     assert reaction.gains(0.4, False).k_eta1 == pytest.approx(0.3 * nominal.k_eta1)
     assert reaction.gains(0.9, False).k_xi[0] == pytest.approx(0.65 * nominal.k_xi[0])
@@ -367,7 +369,7 @@ def test_closed_loop_reacts_to_the_flag() -> None:
     before = t < 0.3 - 1e-9
     np.testing.assert_array_equal(soft.extra["v_p"][before], plain.extra["v_p"][before])
     assert not np.allclose(soft.extra["v_p"][flagged], plain.extra["v_p"][flagged])
-    kept = loop(DegradedReaction(config.backstepping, DegradedPolicy(start_scale=1.0)))
+    kept = loop(DegradedReaction(config.backstepping))  # its first estimate on time
     np.testing.assert_array_equal(kept.extra["v_p"], plain.extra["v_p"])
     held = loop(DegradedReaction(config.backstepping, DegradedPolicy(hold_after=0.1)),
                 end=1.0)
@@ -395,10 +397,9 @@ def test_tick_policy_rides_a_burst_on_the_camera_and_holds_a_lasting_degraded_sp
     burst = {"start": math.inf, "end": math.inf, "stale_start": 0.3, "stale_end": 0.55}
     np.testing.assert_array_equal(loop("camera", **burst).u, plain.u)
     held = loop("truth_samples", **burst)
-    plain_truth = loop("truth_samples", start=math.inf, end=math.inf)  # no reaction
     after = held.t > 0.5 + 1e-9
-    assert np.array_equal(held.u[~after], plain_truth.u[~after])
-    assert not np.allclose(held.u[after], plain_truth.u[after])
+    assert np.array_equal(held.u[~after], plain.u[~after])
+    assert not np.allclose(held.u[after], plain.u[after])
     assert tick_policy("camera", config.backstepping, 5.0)[0] == 5.0
     lasting = loop("camera", duration=3.6, start=0.3, end=math.inf)
     assert lasting.stop_reason.startswith("safe hold: hoop estimate degraded for 3.00")

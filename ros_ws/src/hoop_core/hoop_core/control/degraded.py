@@ -17,12 +17,14 @@ more than `hold_after` seconds hands the pole to the safe hold
 (`hoop_core.control.safe_hold`): the estimate has not come back, the loop stops acting
 on it and says why.
 
-The start is softened too: the law's first estimate may come late (a burst over the
+A late start is softened too: the law's first estimate may come late (a burst over the
 first frames: 20 % of the time in the bursts study), when the hoop, left alone, swings
 (|psi| 0.4-0.5 rad, |psi_dot| up to 3 rad/s) far from the paper's start; the full gains
-then drove psi past pi/2 within 0.3 s (docs/vision.md, "Bursts in the spin-up"). So the
-gains begin at `start_scale` at the first estimate and climb linearly to the nominal
-ones over `start_recovery` seconds (a climb paused by degraded ticks).
+then drove psi past pi/2 within 0.3 s (docs/vision.md, "Round 3"). So when the first
+estimate comes after `late_start` seconds (the loop's first tick at t = 0; on time it
+comes at 0.03 s), the gains begin at `start_scale` and climb linearly to the nominal
+ones over `start_recovery` seconds (a climb paused by degraded ticks); a start on time
+keeps the law as it is.
 
 `DegradedReaction.gains(t, degraded)` is called once per control tick, before the
 controller's step, with the tick's time and the estimate's flag; it returns the gains
@@ -45,13 +47,14 @@ class DegradedHold(RuntimeError):
 class DegradedPolicy:
     """gain_scale in (0, 1]: factor on the backstepping gains while degraded; recovery
     [s] >= 0: back to the full gains once the estimate is good (linear ramp);
-    hold_after [s] > 0: degraded this long -> safe hold (inf: never); start_scale in
-    (0, 1] and start_recovery [s] >= 0: the factor at the first estimate and the ramp
-    from it to 1 (module docstring)."""
+    hold_after [s] > 0: degraded this long -> safe hold (inf: never); late_start [s] >= 0,
+    start_scale in (0, 1] and start_recovery [s] >= 0: a first estimate after
+    late_start begins with the factor start_scale, ramped to 1 (module docstring)."""
 
     gain_scale: float = 1.0
     recovery: float = 0.5
     hold_after: float = 3.0
+    late_start: float = 0.1
     start_scale: float = 0.3
     start_recovery: float = 1.0
 
@@ -59,7 +62,7 @@ class DegradedPolicy:
         for name in ("gain_scale", "start_scale"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in (0, 1], got {getattr(self, name)}")
-        for name in ("recovery", "start_recovery"):
+        for name in ("recovery", "start_recovery", "late_start"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be non-negative [s], got "
                                  f"{getattr(self, name)}")
@@ -99,8 +102,9 @@ class DegradedReaction:
         degraded; DegradedHold once degraded for longer than policy.hold_after."""
         p = self.policy
         dt = 0.0 if self._t is None else t - self._t
-        if self._t is None:  # the first estimate: the start's ramp
-            self.scale = p.start_scale
+        if self._t is None:  # the first estimate: a late one starts soft
+            late = t > p.late_start
+            self.scale = p.start_scale if late else 1.0
             self._rate = _ramp(p.start_scale, p.start_recovery)
         self._t = t
         if degraded:
