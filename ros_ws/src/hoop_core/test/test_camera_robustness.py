@@ -313,6 +313,8 @@ def test_degraded_reaction_starts_soft_when_late_and_a_degraded_spell_pauses_the
     gains: gain_scale 1); after it, the nominal gains."""
     nominal = ControllerConfig.preset("default", 1.0).backstepping
     assert DegradedReaction(nominal).gains(0.03, False) is nominal
+    never = DegradedReaction(nominal, DegradedPolicy(late_start=math.inf))
+    assert never.gains(5.0, False) is nominal  # the soft start turned off
     reaction = DegradedReaction(nominal)
     assert reaction.gains(0.4, False).k_eta1 == pytest.approx(0.3 * nominal.k_eta1)
     assert reaction.gains(0.9, False).k_xi[0] == pytest.approx(0.65 * nominal.k_xi[0])

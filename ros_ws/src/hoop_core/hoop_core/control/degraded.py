@@ -47,7 +47,8 @@ class DegradedHold(RuntimeError):
 class DegradedPolicy:
     """gain_scale in (0, 1]: factor on the backstepping gains while degraded; recovery
     [s] >= 0: back to the full gains once the estimate is good (linear ramp);
-    hold_after [s] > 0: degraded this long -> safe hold (inf: never); late_start [s] >= 0,
+    hold_after [s] > 0: degraded this long -> safe hold (inf: never); late_start [s] >= 0
+    (inf: never),
     start_scale in (0, 1] and start_recovery [s] >= 0: a first estimate after
     late_start begins with the factor start_scale, ramped to 1 (module docstring)."""
 
@@ -62,10 +63,12 @@ class DegradedPolicy:
         for name in ("gain_scale", "start_scale"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in (0, 1], got {getattr(self, name)}")
-        for name in ("recovery", "start_recovery", "late_start"):
+        for name in ("recovery", "start_recovery"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"{name} must be non-negative [s], got "
                                  f"{getattr(self, name)}")
+        if not self.late_start >= 0.0:  # inf: no soft start
+            raise ValueError(f"late_start must be non-negative [s], got {self.late_start}")
         if not self.hold_after > 0.0:
             raise ValueError(f"hold_after must be positive [s], got {self.hold_after}")
 
