@@ -307,15 +307,15 @@ def test_degraded_reaction_softens_ramps_back_and_holds() -> None:
 
 
 def test_degraded_reaction_starts_soft_when_late_and_a_degraded_spell_pauses_the_ramp() -> None:
-    """The default policy: a first estimate on time (by late_start, 0.1 s) gets the
+    """The soft start turned on (late_start 0.1 s): a first estimate on time gets the
     nominal gains; a late one (0.4 s) start_scale (0.3) times them, climbing linearly to
     them over start_recovery (1 s); a degraded tick during the climb pauses it (no lower
-    gains: gain_scale 1); after it, the nominal gains."""
+    gains: gain_scale 1); after it, the nominal gains. The default policy has it off."""
     nominal = ControllerConfig.preset("default", 1.0).backstepping
-    assert DegradedReaction(nominal).gains(0.03, False) is nominal
-    never = DegradedReaction(nominal, DegradedPolicy(late_start=math.inf))
-    assert never.gains(5.0, False) is nominal  # the soft start turned off
-    reaction = DegradedReaction(nominal)
+    soft = DegradedPolicy(late_start=0.1)
+    assert DegradedReaction(nominal, soft).gains(0.03, False) is nominal
+    assert DegradedReaction(nominal).gains(5.0, False) is nominal  # off by default
+    reaction = DegradedReaction(nominal, soft)
     assert reaction.gains(0.4, False).k_eta1 == pytest.approx(0.3 * nominal.k_eta1)
     assert reaction.gains(0.9, False).k_xi[0] == pytest.approx(0.65 * nominal.k_xi[0])
     assert reaction.gains(1.0, True).k_eta2 == pytest.approx(0.65 * nominal.k_eta2)

@@ -24,7 +24,12 @@ then drove psi past pi/2 within 0.3 s (docs/vision.md, "Round 3"). So when the f
 estimate comes after `late_start` seconds (the loop's first tick at t = 0; on time it
 comes at 0.03 s), the gains begin at `start_scale` and climb linearly to the nominal
 ones over `start_recovery` seconds (a climb paused by degraded ticks); a start on time
-keeps the law as it is.
+keeps the law as it is. It is OFF by default (`late_start` inf): in the 100-trial bursts
+study it turned 5 spin-up losses into trials meeting SPEC §7.5's objectives, but in those
+5 (and 3 more) the model's contact force under its command fell to -3.7 to -9.6 N (about
+-0.2 N with a start on time): the soft gains hold the hoop only by pulling on a contact
+that can only push, which a real hoop on a pole would leave (docs/vision.md, "Round 3").
+`DegradedPolicy(late_start=0.1)` turns it on for studies of it.
 
 `DegradedReaction.gains(t, degraded)` is called once per control tick, before the
 controller's step, with the tick's time and the estimate's flag; it returns the gains
@@ -48,14 +53,14 @@ class DegradedPolicy:
     """gain_scale in (0, 1]: factor on the backstepping gains while degraded; recovery
     [s] >= 0: back to the full gains once the estimate is good (linear ramp);
     hold_after [s] > 0: degraded this long -> safe hold (inf: never); late_start [s] >= 0
-    (inf: never),
+    (inf, the default: never; the soft start pulls on the contact, module docstring),
     start_scale in (0, 1] and start_recovery [s] >= 0: a first estimate after
     late_start begins with the factor start_scale, ramped to 1 (module docstring)."""
 
     gain_scale: float = 1.0
     recovery: float = 0.5
     hold_after: float = 3.0
-    late_start: float = 0.1
+    late_start: float = math.inf
     start_scale: float = 0.3
     start_recovery: float = 1.0
 
