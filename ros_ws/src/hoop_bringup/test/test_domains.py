@@ -1,6 +1,8 @@
-"""DDS domains of their own (hoop_graph.domains, issue #16): a claimed or given id is
-locked, no claim takes a locked one, and the tests' ids are disjoint from the ids users
-give (ROS 2's portable 0..101) and from the ones hoop-launch claims (200..232)."""
+"""DDS domains of their own (hoop_graph.domains and hoop-launch's use of them, issue
+#16; here with the launcher, since hoop_graph does not depend on hoop_bringup): a claimed
+or given id is locked, no claim takes a locked one, and the tests' ids are disjoint from
+the ids users give (ROS 2's portable 0..101) and from the ones hoop-launch claims
+(200..232)."""
 
 from __future__ import annotations
 
