@@ -35,7 +35,7 @@ from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import chdtri  # chi-square inverse survival function (scipy.stats chi2.isf)
 
 from hoop_core.estimation.hoop_propagator import HoopStatePropagator
 from hoop_core.estimation.inverse_kinematics import ANGLE_INDICES, wrap_angle
@@ -95,7 +95,7 @@ class HoopFilterConfig:
     history: float = 0.1
     frame_period: float = 0.02
     stale_after_frames: int = 5
-    gate: float | None = float(chi2.isf(1e-6, 5))
+    gate: float | None = float(chdtri(5, 1e-6))
     gate_when_stale: bool = False
     acceleration_jacobian: bool = False
     jacobian_period: float = 0.0

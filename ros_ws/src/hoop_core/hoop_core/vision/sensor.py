@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import chdtri  # chi-square inverse survival function (scipy.stats chi2.isf)
 
 from hoop_core.params import Params
 from hoop_core.vision.camera import (
@@ -116,7 +116,7 @@ FIT_TAIL = 1e-6
 
 def _fits(pose: PnpResult, n: int, sigma: float) -> bool:
     """The PnP pose of n fiducials explains their pixels within the noise sigma [px]."""
-    return pose.success and n * pose.rms_px**2 / sigma**2 <= chi2.isf(FIT_TAIL, 2 * n - 6)
+    return pose.success and n * pose.rms_px**2 / sigma**2 <= chdtri(2 * n - 6, FIT_TAIL)
 
 
 def predicted_pose(poses: list[tuple[float, np.ndarray, np.ndarray]], t: float
