@@ -380,8 +380,7 @@ class CameraHoopEstimator:
         t_e = k_e * self.control_period
         f = self.filter
         if not self.ready and f.initialized and self._far(f, t_e):
-            self.filter = f.restarted(t_e, meas.q_c, meas.covariance)  # the first of a pair
-            self.filter.rejected_count, self.filter.gated_count = f.rejected_count, f.gated_count
+            self._adopt(f.restarted(t_e, meas.q_c, meas.covariance))  # the first of a pair
             self._candidate = None
             self._start_frames = [(t_e, meas)]
             c.start_restarts += 1
@@ -414,11 +413,16 @@ class CameraHoopEstimator:
             other = self.filter.restarted(t_first, first.q_c, first.covariance,
                                           initial_nu_h=self.filter.nu_h)
             if all(other.update(t, m.q_c, m.covariance) for t, m in rest):
-                other.rejected_count = self.filter.rejected_count
-                other.gated_count = self.filter.gated_count
-                self.filter = other
+                self._adopt(other)
         except (ValueError, np.linalg.LinAlgError):
             pass  # outside the history, or a diverged prediction: keep the filter
+
+    def _adopt(self, other: HoopFilter) -> None:
+        """`other` (a restarted track) becomes the filter, with the filter's counts of
+        rejected and gated measurements carried over."""
+        other.rejected_count = self.filter.rejected_count
+        other.gated_count = self.filter.gated_count
+        self.filter = other
 
     def _far(self, f: HoopFilter, t_e: float) -> bool:
         """The exposure t_e [s] is more than start_max_gap_frames frame periods after
@@ -442,9 +446,8 @@ class CameraHoopEstimator:
                 t_e, meas.q_c, meas.covariance, initial_nu_h=self.filter.nu_h)
             self._candidate_frames = 1
         if self._candidate_frames >= self.reacquire_frames:
-            candidate.rejected_count = self.filter.rejected_count
-            candidate.gated_count = self.filter.gated_count
-            self.filter, self._candidate = candidate, None
+            self._adopt(candidate)
+            self._candidate = None
             self.counters.reacquired += 1
 
     # ---- output -----------------------------------------------------------------------
