@@ -369,7 +369,8 @@ class SimNode(GraphNode):
         # Both modes wait for the first command (realtime: the wall clock starts once tick
         # 0 is integrated with it, `_start_clock`).
         self._awaiting_since_ns = self.steady_ns()
-        self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog, clock=self.steady_clock)
+        self._watchdog_timer = self.create_timer(_WATCHDOG_PERIOD_S, self._watchdog,
+                                                 clock=self.steady_clock)
 
     def _start_clock(self) -> None:
         """Realtime: the wall-clock ticks from now, the state of tick 1 one period on. The
@@ -379,6 +380,7 @@ class SimNode(GraphNode):
         the gravity torque held, which on the arm's fast orbit (the wrist at 0.78 of its
         velocity limit) threw a joint past its limit within 50 ms in 3 of 3 runs."""
         s = self.settings
+        self._watchdog_timer.cancel()  # from now on late commands are the rule's
         self._tick_timer = self.create_timer(
             s.control_period / s.real_time_factor, self._realtime_tick,
             clock=self.steady_clock,
@@ -497,8 +499,8 @@ class SimNode(GraphNode):
 
     # ---- lockstep -----------------------------------------------------------------------------
     def _watchdog(self) -> None:
-        if self.exit_code is not None or self._tick_timer is not None:
-            return  # realtime: the wall clock runs; late commands are the rule's
+        if self.exit_code is not None:
+            return
         waited = self.steady_ns() - self._awaiting_since_ns
         if waited > self.settings.command_timeout * 1e9:
             self.fail(
