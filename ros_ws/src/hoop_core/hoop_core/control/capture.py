@@ -45,6 +45,7 @@ import numpy as np
 from hoop_core.control.npfl import solve_spd
 from hoop_core.model import HoopPoleModel
 from hoop_core.proxqp import proxqp
+from hoop_core.validation import require_finite
 
 
 @dataclass(frozen=True)
@@ -98,16 +99,11 @@ class CaptureConfig:
     slack_weight: float = 1e6
 
     def __post_init__(self) -> None:
-        for name in ("gamma_dot_rate", "xi1_saturation_rate", "climb_saturation_rate",
-                     "climb_saturation_end", "normal_min", "friction_max", "hoop_weight",
-                     "slack_weight"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"capture {name} must be positive and finite, got {value}")
-        for name in ("handover_settle", "handover_time"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"capture {name} must be non-negative, got {value}")
+        require_finite(self, ("gamma_dot_rate", "xi1_saturation_rate", "climb_saturation_rate",
+                              "climb_saturation_end", "normal_min", "friction_max",
+                              "hoop_weight", "slack_weight"), what="capture")
+        require_finite(self, ("handover_settle", "handover_time"), strict=False,
+                       what="capture")
         if len(self.handover_band) != 3 or not all(
                 math.isfinite(b) and b > 0.0 for b in self.handover_band):
             raise ValueError(f"capture handover_band must be three positive bounds, got "

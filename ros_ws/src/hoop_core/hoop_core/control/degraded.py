@@ -42,6 +42,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from hoop_core.control.backstepping import BacksteppingGains
+from hoop_core.validation import require_finite
 
 
 class DegradedHold(RuntimeError):
@@ -68,10 +69,7 @@ class DegradedPolicy:
         for name in ("gain_scale", "start_scale"):
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in (0, 1], got {getattr(self, name)}")
-        for name in ("recovery", "start_recovery"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
-                raise ValueError(f"{name} must be non-negative [s], got "
-                                 f"{getattr(self, name)}")
+        require_finite(self, ("recovery", "start_recovery"), strict=False)  # [s]
         if not self.late_start >= 0.0:  # inf: no soft start
             raise ValueError(f"late_start must be non-negative [s], got {self.late_start}")
         if not self.hold_after > 0.0:
