@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
+from bench_core import median_us  # bench/ is on sys.path when this script runs
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -68,17 +67,6 @@ def period_deviation(run: Trajectory, params: Params, window: float
     period = 2.0 * math.pi / float(theta_dot(q, nu, params)[last].mean())
     shifted = np.column_stack([np.interp(t[last] - period, t, q[:, 5 + i]) for i in range(4)])
     return period, np.abs(q[last, 5:] - shifted).max(axis=0)
-
-
-def median_us(fn: Callable[[], object], number: int = 2000, repeat: int = 5) -> float:
-    """Median over `repeat` batches of the mean wall time per call of fn() [us]."""
-    times = []
-    for _ in range(repeat):
-        started = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - started) / number * 1e6)
-    return statistics.median(times)
 
 
 def print_summaries(arm_run: ArmLoopRun, ideal: Trajectory) -> None:
@@ -175,9 +163,9 @@ def dynamics_timing(orbit: tuple[np.ndarray, np.ndarray]) -> None:
     y = np.concatenate([q, nu])
     coupled, ideal = plant.coupled, plant.model
     print(f"\ncoupled model (arm carrier, 12 joints): forward_dynamics "
-          f"{median_us(lambda: coupled.forward_dynamics(q, nu, tau)):.0f} us, rhs "
-          f"{median_us(lambda: coupled.rhs(y, tau)):.0f} us median; xy_rxry model: rhs "
-          f"{median_us(lambda: ideal.rhs(np.concatenate(orbit), np.zeros(4))):.0f} us")
+          f"{median_us(lambda: coupled.forward_dynamics(q, nu, tau), repeat=5):.0f} us, rhs "
+          f"{median_us(lambda: coupled.rhs(y, tau), repeat=5):.0f} us median; xy_rxry model: rhs "
+          f"{median_us(lambda: ideal.rhs(np.concatenate(orbit), np.zeros(4)), repeat=5):.0f} us")
 
 
 def main() -> None:

@@ -23,15 +23,21 @@ from hoop_core.integrate import simulate_passive
 from hoop_core.scenario import initial_state
 
 
-def median_us(fn: Callable[[], object], repeat: int = 7, number: int = 2000) -> float:
-    """Median over `repeat` batches of the mean time per call [microseconds]."""
+def batch_times_us(fn: Callable[[], object], number: int, repeat: int) -> list[float]:
+    """The mean wall time per call of fn() [microseconds] in each of `repeat` batches of
+    `number` calls (the benchmarks' timer: bench_core, arm_closed_loop, bench_sim_messages)."""
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
         for _ in range(number):
             fn()
         times.append((time.perf_counter() - start) / number * 1e6)
-    return statistics.median(times)
+    return times
+
+
+def median_us(fn: Callable[[], object], repeat: int = 7, number: int = 2000) -> float:
+    """Median over `repeat` batches of the mean time per call [microseconds]."""
+    return statistics.median(batch_times_us(fn, number, repeat))
 
 
 def main() -> None:

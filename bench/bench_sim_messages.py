@@ -11,10 +11,10 @@ Run: .venv/bin/python bench/bench_sim_messages.py [--n 2000] [--repeat 5]
 from __future__ import annotations
 
 import argparse
-import time
 from collections.abc import Callable
 
 import rclpy
+from bench_core import batch_times_us  # bench/ is on sys.path when this script runs
 from hoop_graph.msg_conv import pose_stamped, set_stamp, stamp, wrench_stamped
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
@@ -28,13 +28,7 @@ from hoop_sim.markers import SceneMarkers
 def best_us(call: Callable[[], object], n: int, repeat: int) -> float:
     """The least mean time of one call [us] over `repeat` rounds of n calls."""
     call()
-    times = []
-    for _ in range(repeat):
-        started = time.perf_counter()
-        for _ in range(n):
-            call()
-        times.append((time.perf_counter() - started) / n * 1e6)
-    return min(times)
+    return min(batch_times_us(call, n, repeat))
 
 
 def main() -> None:
