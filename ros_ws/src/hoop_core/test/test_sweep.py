@@ -25,7 +25,7 @@ from hoop_core.sweep import trial as trial_module
 from hoop_core.sweep.cli import main
 from hoop_core.sweep.spec import load_spec, parse_spec
 from hoop_core.sweep.store import PARTS, TABLE
-from hoop_core.sweep.trial import draw, run_trial
+from hoop_core.sweep.trial import draw, nominal_controller, run_trial
 
 HERE = Path(__file__).resolve().parent
 # 20 short trials on the ideal pole: launch coordinates, a plant mismatch, late commands.
@@ -82,6 +82,8 @@ def serial(tmp_path_factory) -> tuple[Path, dict]:
     ({"plant": "hexapod"}, "plant must be one of"),
     ({"plant": "talos_arm", "physics": "mujoco"}, "mujoco is for the ideal pole"),
     ({"criteria": "fun"}, "criteria must be one of"),
+    ({"law": "fast"}, "law must be one of"),
+    ({"plant": "talos_arm", "law": "working"}, "for the ideal pole only"),
     ({"fixed": {"pixel_noise": 1.0}}, "need estimator: camera"),
     ({"estimator": "camera", "vary": {"drop_rate": {"choice": [0.0, 1.5]}}}, "drop_rate"),
     ({"vary": {}, "fixed": {"late_command_rate": 1.5}}, "must lie in [0, 1]"),
@@ -124,6 +126,33 @@ def test_draws_are_a_pure_function_of_seed_and_index() -> None:
     assert all(0.22 <= v["z_o"] <= 0.33 and v["late_command_rate"] in (0.0, 0.3)
                and v["gamma"] == 0.0 for v in values)
     assert {v["late_command_rate"] for v in values} == {0.0, 0.3}
+
+
+def test_the_law_follows_the_criteria_unless_given() -> None:
+    """criteria capture runs the capture strategy, vision the working law; `law` overrides;
+    the controller a trial gets has the law's strategy and a state of its own."""
+    assert parse_spec(SPEC).law == "capture"
+    assert parse_spec({**SPEC, "criteria": "vision"}).law == "working"
+    assert parse_spec({**SPEC, "law": "paper"}).law == "paper"
+    first, second = nominal_controller("capture"), nominal_controller("capture")
+    assert first.governor is not None and first.guard is not None
+    assert first.governor is not second.governor and first.guard is not second.guard
+    assert first.stabilizer is second.stabilizer  # the design is shared
+    assert nominal_controller("working").governor is None
+
+
+def test_a_capture_trial_does_not_depend_on_the_trials_before_it() -> None:
+    """The capture strategy keeps state over a run: trial 1 alone, after trial 0, and
+    after itself gives the same row (one process, as a local worker runs them)."""
+    spec = parse_spec({**SPEC, "duration": 1.0, "vary": {"z_o": {"uniform": [0.22, 0.26]}}})
+
+    def row(index: int) -> dict:
+        return {k: v for k, v in run_trial(spec, index).items()
+                if k not in ("cpu_time", "wall_time")}
+
+    alone = row(1)
+    row(0)
+    assert row(1) == alone == row(1)
 
 
 class RecordingPlant:

@@ -9,6 +9,7 @@ hoop, periodic LQR for the pole. Two variants (SPEC §7):
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field, replace
 
@@ -101,18 +102,33 @@ class HoopController:
             else None
         )
         capture = config.capture
-        self.governor = (None if capture is None
-                         else ReferenceGovernor(gains.gamma_dot_d, gains.z_od, capture,
-                                                gains.xi1_saturation))
-        self.guard = (None if capture is None or not capture.guard
-                      else ContactGuard(model, capture))
         # the capture's softer pole LQR, handed over to the law's once on the orbit
-        self.capture_stabilizer = self.handover = None
+        self.capture_stabilizer = None
         if capture is not None and capture.lqr_gamma_scale is not None and config.nullspace:
             self.capture_stabilizer = PoleStabilizer(
                 model, gains.gamma_dot_d, gains.z_od,
                 replace(config.lqr, gamma_scale=capture.lqr_gamma_scale))
-            self.handover = LqrHandover(gains.gamma_dot_d, gains.z_od, capture)
+        self._start_capture()
+
+    def _start_capture(self) -> None:
+        """The capture strategy's run state, new: its reference governor, contact guard
+        and LQR hand-over (None without the strategy)."""
+        capture, gains = self.config.capture, self.config.backstepping
+        self.governor = (None if capture is None
+                         else ReferenceGovernor(gains.gamma_dot_d, gains.z_od, capture,
+                                                gains.xi1_saturation))
+        self.guard = (None if capture is None or not capture.guard
+                      else ContactGuard(self.model, capture))
+        self.handover = (None if self.capture_stabilizer is None
+                         else LqrHandover(gains.gamma_dot_d, gains.z_od, capture))
+
+    def fresh(self) -> HoopController:
+        """A controller of this design for a new run: the designed pole stabilizers (whose
+        output is a function of (t, q, nu) only) shared, the capture strategy's state
+        new. What a study hands each trial instead of a new design (about 0.5 s of CPU)."""
+        other = copy.copy(self)
+        other._start_capture()
+        return other
 
     def step(self, t: float, q: np.ndarray, nu: np.ndarray,
              gains: BacksteppingGains | None = None) -> ControlOutput:

@@ -5,8 +5,12 @@ latter on the ideal pole only), the hoop estimator (`truth_samples` | `camera`),
 time per trial [s], the number of trials, the seed, the values `fixed` for every trial,
 the distributions drawn per trial (`vary`: `uniform: [lo, hi]`, `normal: [mean, std]`,
 `choice: [values]`), the criteria (`capture`: SPEC §8; `vision`: the hoop objectives of
-SPEC §7.5 used by the camera study, `hoop_core.sweep.criteria`) and optionally `basin:
-[a, b]`, the two varied names of the report's basin picture.
+SPEC §7.5 used by the camera study, `hoop_core.sweep.criteria`), optionally the hoop law
+(`law`, `LAWS`: `capture`, the working law with the capture strategy of docs/capture.md;
+`working`, the working law alone (SPEC §7, `hoop-offline`'s default); `paper`, the printed
+law; default `capture` for the capture criteria, else `working`; the arm runs its own
+capture strategy `ARM_CAPTURE` only) and optionally `basin: [a, b]`, the two varied names
+of the report's basin picture.
 
 Names (`NAMES`, `is_known_name`): the initial-state names of `hoop-offline --init`
 (`hoop_core.scenario.state_names` of the xy_rxry model); the camera's `pixel_noise` [px],
@@ -46,8 +50,9 @@ CAMERA_NAMES = ("pixel_noise", "latency", "drop_rate", "burst_mean", "burst_frac
 LATE_NAME = "late_command_rate"
 PLANT_NAMES = ("m_h", "l_h", "r_h", "pole_mass", "friction")
 KINDS = ("uniform", "normal", "choice")
+LAWS = ("capture", "working", "paper")
 KEYS = ("name", "plant", "physics", "estimator", "duration", "trials", "seed", "fixed",
-        "vary", "criteria", "basin")
+        "vary", "criteria", "law", "basin")
 REQUIRED = ("name", "plant", "duration", "trials", "seed", "criteria")
 
 
@@ -152,6 +157,7 @@ class SweepSpec:
     trials: int
     seed: int
     criteria: str
+    law: str
     physics: str = "model"
     estimator: str = "truth_samples"
     fixed: dict[str, float] = field(default_factory=dict)
@@ -210,6 +216,10 @@ def parse_spec(data: object) -> SweepSpec:
                          "coupled model)")
     estimator = _choice(data, "estimator", ESTIMATORS, "truth_samples")
     criteria = _choice(data, "criteria", CRITERIA, None)
+    law = _choice(data, "law", LAWS, "capture" if criteria == "capture" else "working")
+    if plant == "talos_arm" and law != "capture":
+        raise ValueError(f"law {law} is for the ideal pole only: the arm runs its capture "
+                         "strategy ARM_CAPTURE (from the orbit, the working law)")
     duration = _number(data["duration"], "duration")
     if not duration > 0.0:
         raise ValueError(f"duration must be positive, got {duration}")
@@ -253,7 +263,7 @@ def parse_spec(data: object) -> SweepSpec:
     return SweepSpec(name=data["name"], plant=plant, duration=duration,
                      trials=_integer(data["trials"], "trials", 1),
                      seed=_integer(data["seed"], "seed", 0), criteria=criteria,
-                     physics=physics, estimator=estimator, fixed=fixed, vary=vary,
+                     law=law, physics=physics, estimator=estimator, fixed=fixed, vary=vary,
                      basin=basin)
 
 

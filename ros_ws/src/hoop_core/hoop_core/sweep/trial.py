@@ -7,7 +7,9 @@ commands. The row does not depend on the process, backend or order of the trials
 `cpu_time` and `wall_time` [s] do.
 
 The loop is built as `hoop-offline` builds it on the ideal pole (`hoop_core.offline`:
-Table I, the `default` controller for gamma_dot_d = 4 pi r_p / l_h and z_od = 0.3 m,
+Table I, the spec's law (`capture`: the `default` controller with the capture strategy,
+`hoop-offline --capture on`; `working`: the `default` controller; `paper`: the printed
+law) for gamma_dot_d = 4 pi r_p / l_h and z_od = 0.3 m,
 `LoopTiming()`, `hoop_core.closed_loop.run_closed_loop`, on the camera with the
 degraded reaction, `hoop_core.control.degraded`), and as
 `hoop_core.arm.closed_loop.run_arm_closed_loop` builds it on TALOS's arm (scenario
@@ -48,6 +50,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
+from hoop_core.control.capture import CaptureConfig
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.control.degraded import DegradedReaction
 from hoop_core.estimation.loop_estimators import estimation_summary, make_loop_estimator
@@ -117,14 +120,26 @@ def _flat(summary: Mapping[str, object], prefix: str = "") -> dict[str, object]:
 
 
 @functools.cache
-def nominal_controller() -> HoopController:
-    """The ideal pole's controller (Table I, `default`, gamma_dot_d = 4 pi r_p / l_h,
-    z_od = Z_OD), designed once per process: its step is a function of (t, q, nu) only,
-    so the trials share it (the periodic Riccati design is about 0.3 s of CPU)."""
+def _designed_controller(law: str) -> HoopController:
+    """The ideal pole's controller for `law` (`hoop_core.sweep.spec.LAWS`), designed once
+    per process (the periodic Riccati design is about 0.3 s of CPU): Table I's `default`
+    preset (`paper`: the printed law's) for gamma_dot_d = 4 pi r_p / l_h and z_od = Z_OD,
+    with `CaptureConfig()` for `capture` (`hoop-offline --capture on`). Never stepped:
+    `nominal_controller` hands out fresh ones."""
     nominal = Params.paper()
     gamma_dot_d = paper_gamma_dot_d(nominal.r_p, nominal.l_h)
-    return HoopController(HoopPoleModel(nominal, "xy_rxry"),
-                          ControllerConfig.preset("default", gamma_dot_d, Z_OD))
+    config = ControllerConfig.preset("paper" if law == "paper" else "default", gamma_dot_d,
+                                     Z_OD)
+    if law == "capture":
+        config = dataclasses.replace(config, capture=CaptureConfig())
+    return HoopController(HoopPoleModel(nominal, "xy_rxry"), config)
+
+
+def nominal_controller(law: str = "working") -> HoopController:
+    """The ideal pole's designed controller for `law`, fresh (`HoopController.fresh`): the
+    capture strategy's governor, hand-over and guard keep state over a run, so no two
+    trials may share them."""
+    return _designed_controller(law).fresh()
 
 
 def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
@@ -135,7 +150,7 @@ def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     if "pole_mass" in changes:
         changes["m_p"] = changes.pop("pole_mass")
     true = nominal.with_changes(**changes)
-    controller = nominal_controller()
+    controller = nominal_controller(spec.law)
     model = controller.model
     plant_model = HoopPoleModel(true, "xy_rxry") if changes else model
     gamma_dot_d = controller.config.backstepping.gamma_dot_d
