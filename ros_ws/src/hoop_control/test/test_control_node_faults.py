@@ -225,8 +225,9 @@ def test_pole_state_stale_in_realtime_goes_to_safe_hold(tmp_path):
         assert stamp_ns(command.header.stamp) == stamp_ns(estimate.header.stamp) == 60 * T_NS
         q_est = np.concatenate([estimate.position, q[5:]])
         nu_est = np.concatenate([estimate.velocity[:2], nu[2:]])
-        hold = SafeHold(model, q[5:].copy(), "", 0.0)
-        assert np.allclose(command.effort, hold.u(q_est, nu_est), rtol=0, atol=1e-9)
+        hold = SafeHold(model, q[5:].copy(), "", 0.0, period=T_NS * 1e-9)  # the tick's
+        assert np.allclose(command.effort, hold.u(q_est, nu_est, 60 * T_NS * 1e-9), rtol=0,
+                           atol=1e-9)
     finally:
         code, output = stop_node(proc)
         peer.close()

@@ -106,7 +106,7 @@ class ControlTick:
         """From tick k on, hold the pole still at q_p (latched; the hoop is released)."""
         if self.safe_hold is None:
             self.safe_hold = SafeHold(self.model, np.array(q_p, dtype=float), why,
-                                      k * self.control_period)
+                                      k * self.control_period, period=self.control_period)
 
     def applied(self, u_applied: np.ndarray) -> None:
         """The actuators applied u_applied [N, N m] for the last tick's command (TALOS's
@@ -118,6 +118,8 @@ class ControlTick:
         if last is None or np.array_equal(u_applied, last.u):
             return
         self.limited_ticks += 1
+        if self.safe_hold is not None:  # its observer of the hoop's load: what was applied
+            self.safe_hold.applied(u_applied)
         if self.controller.governor is not None:
             self.controller.governor.hold()
         u_applied = np.array(u_applied, dtype=float)
@@ -158,7 +160,7 @@ class ControlTick:
         self._state_est = (q_est, nu_est)
         if self.safe_hold is not None:
             out = dataclasses.replace(hold_output(self.model.m),
-                                      u=self.safe_hold.u(q_est, nu_est))
+                                      u=self.safe_hold.u(q_est, nu_est, t))
         else:
             try:
                 gains = (None if self.reaction is None
