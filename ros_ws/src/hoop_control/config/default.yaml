@@ -12,6 +12,7 @@
     input_timeout: 10.0         # s (wall), lockstep: wait for a missing input of a tick
     capture: false              # true: the capture strategy (governor and contact guard, docs/capture.md)
     cold_start: false           # true: no hand-over to the camera estimator; the pole held until the estimate is good (hoop-launch sets it for a launch state on the arm)
+    warmup_ticks: 40            # dry ticks on a spare copy of the tick before the first real one, discarded (hoop_control.warmup); 0: none
     hold_after: 0.2             # s: safe hold (pole still, hoop released) once, realtime, the pole state or the truth samples' estimate is stale this long (camera: the degraded reaction, 3 s)
     # Start-up handshake: subscribe to the states only once the commands reach hoop_sim
     # and the recorder, and the estimate the recorder.

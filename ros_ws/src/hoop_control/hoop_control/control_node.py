@@ -111,6 +111,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from hoop_control.arm_mode import ArmInputs
+from hoop_control.warmup import TickParts, warm_up
 from hoop_core.arm.arm_mode import ArmModeController, ArmSetup
 from hoop_core.arm.feasibility import with_arm_capture
 from hoop_core.closed_loop import LoopTiming
@@ -124,10 +125,11 @@ from hoop_core.control.controller import (
 )
 from hoop_core.control.degraded import tick_policy
 from hoop_core.control.tick import ControlTick, stop_message
-from hoop_core.estimation.camera_estimator import HoopEstimate
+from hoop_core.estimation.camera_estimator import HoopEstimate, Prior, handover_prior
 from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
+from hoop_core.scenario import initial_state
 
 NODE_NAME = "hoop_control"
 _WATCHDOG_PERIOD_S = 0.05
@@ -172,6 +174,10 @@ SPECS = (
               "no hand-over to the camera estimator (plant talos_arm: otherwise the steady "
               "orbit's hoop state); the pole held at its first pose until the estimate is "
               "good (hoop_core.control.cold_start; false: u = 0 until the first estimate)"),
+    ParamSpec("warmup_ticks", Parameter.Type.INTEGER,
+              "dry ticks on a spare copy of the tick before the first real one, discarded "
+              "(hoop_control.warmup: the first ticks' first-run costs off the clock; the "
+              "commands are unchanged); 0: none", "", 0, 10000),
     ParamSpec("hold_after", Parameter.Type.DOUBLE,
               "safe hold (pole held still, hoop released) once the hoop estimate has been "
               "stale (truth_samples; camera: at least the degraded reaction's 3 s), or "
@@ -196,6 +202,7 @@ class ControlSettings:
     hold_after: float
     arm: ArmSetup | None = None  # plant talos_arm
     cold_start: ColdStartConfig | None = None
+    warmup_ticks: int = 0
 
     @classmethod
     def from_params(cls, values: dict) -> ControlSettings:
@@ -229,7 +236,25 @@ class ControlSettings:
             estimator=values["estimator"], latency=values["vision_latency"],
             hold_after=values["hold_after"], arm=arm,
             cold_start=ColdStartConfig() if values["cold_start"] else None,
+            warmup_ticks=values["warmup_ticks"],
         )
+
+    def tick_parts(self, prior: Prior | None, model: HoopPoleModel | None = None
+                   ) -> TickParts:
+        """The estimator, control tick and arm inputs of one tick, built from these settings
+        (prior: the camera estimator's hand-over prior; model: the tick's, default
+        `self.model`; the warm-up's spare has one of its own)."""
+        model = model or self.model
+        arm = None if self.arm is None else ArmInputs(ArmModeController(self.arm))
+        estimator = make_estimator(self.estimator, model, self.control_period,
+                                   self.ticks_per_frame, self.latency, prior)
+        # The camera's estimate is judged by the degraded reaction (module docstring).
+        stale_hold, reaction = tick_policy(self.estimator, self.config.backstepping,
+                                           self.hold_after)
+        tick = ControlTick(model, HoopController(model, self.config),  # LQR design
+                           estimator, self.control_period, stale_hold, reaction,
+                           cold_start=self.cold_start)
+        return TickParts(estimator, tick, arm)
 
 
 class ControlNode(GraphNode):
@@ -240,19 +265,24 @@ class ControlNode(GraphNode):
         self.settings = s = ControlSettings.from_params(self.params)
         self.model = s.model
         self._pole_names = self.model.pole_names
-        self.arm = None if s.arm is None else ArmInputs(ArmModeController(s.arm))
-        # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
-        self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
         # On the arm, hoop_sim starts on the steady orbit unless it starts from a launch
         # state (cold_start): the camera is then handed the orbit's state.
-        self.estimator = make_estimator(
-            s.estimator, self.model, s.control_period, s.ticks_per_frame, s.latency,
-            None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior())
-        # The camera's estimate is judged by the degraded reaction (module docstring).
-        stale_hold, reaction = tick_policy(s.estimator, s.config.backstepping, s.hold_after)
-        self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
-                                self.estimator, s.control_period, stale_hold, reaction,
-                                cold_start=s.cold_start)
+        prior = None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior()
+        parts = s.tick_parts(prior)
+        self.estimator, self.tick, self.arm = parts.estimator, parts.tick, parts.arm
+        # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
+        self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
+        # The warm-up's spare (hoop_control.warmup), its nominal hoop the prior's or the
+        # paper's start; run at the first pole state, dropped after.
+        self._spare: tuple[TickParts, tuple[np.ndarray, np.ndarray]] | None = None
+        if s.warmup_ticks:
+            if prior is None:
+                q0, nu0 = initial_state(self.model)
+                nominal = (q0[:5], nu0[:2])
+            else:
+                nominal = (prior[0][:5].copy(), prior[0][5:].copy())
+            own_model = HoopPoleModel(self.model.params, self.model.carrier)
+            self._spare = (s.tick_parts(handover_prior(*nominal), own_model), nominal)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)
@@ -318,6 +348,8 @@ class ControlNode(GraphNode):
             self.drop(POLE_JOINT_STATES, exc)
             return
         self.profile.lap("convert")
+        if self._spare is not None:
+            self._warm_up(q_p, qp_dot)
         if self.arm is not None:  # the arm's joints: the pole by forward kinematics
             q_p, qp_dot = self.arm.joints(k, q_p, qp_dot)
         self.estimator.pole(k, q_p)
@@ -329,6 +361,16 @@ class ControlNode(GraphNode):
         if self._latest is None or k > self._latest[0]:
             self._latest = (k, q_p, qp_dot)
         self._realtime_ready()
+
+    def _warm_up(self, q: np.ndarray, v: np.ndarray) -> None:
+        """The warm-up (hoop_control.warmup) on the spare with the first measured joints
+        (q, v), before the first tick and so before hoop_sim's wall clock starts."""
+        (spare, nominal), self._spare = self._spare, None
+        took = warm_up(spare, nominal, q, v, self.settings.ticks_per_frame,
+                       self.settings.warmup_ticks)
+        self.get_logger().info(f"warm-up: {self.settings.warmup_ticks} dry ticks in "
+                               f"{took * 1e3:.0f} ms")
+        self.profile.start()  # the warm-up is not this tick's conversion
 
     def _on_sample(self, msg: JointState) -> None:
         if self.exit_code is not None or self.stop_reason is not None:
