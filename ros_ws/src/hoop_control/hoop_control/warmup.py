@@ -32,7 +32,7 @@ from hoop_control.arm_mode import ArmInputs
 from hoop_core.control.tick import ControlTick
 from hoop_core.estimation.estimators import CameraEstimator, TruthSamples
 from hoop_core.model import HoopPoleModel
-from hoop_core.vision.sensor import CameraConfig, CameraPoseSensor
+from hoop_core.vision.sensor import CameraConfig
 
 WARMUP_TICKS = 40  # dry ticks: ten camera frames, each filter path run several times
 
@@ -51,11 +51,12 @@ def warm_up(spare: TickParts, hoop: tuple[np.ndarray, np.ndarray], q: np.ndarray
             v: np.ndarray, ticks_per_frame: int, ticks: int = WARMUP_TICKS) -> float:
     """Run `ticks` dry ticks on `spare` (the parts of a tick not used for the run) with the
     measured joints held at (q, v) (the pole coordinates, or the arm's joints with
-    `spare.arm`) and hoop inputs at every vision instant (every `ticks_per_frame`
-    ticks) made from the spare's own
-    estimate (before its first one: hoop = (q_c, nu_h), a nominal hoop state); returns the
-    wall time taken [s]. The spare's logs are silenced (its first-tick warnings are not
-    the run's); a tick it cannot compute (a law out of its domain) ends the warm-up."""
+    `spare.arm`) and a hoop input at every vision instant (every `ticks_per_frame` ticks)
+    made from the spare's own estimate: the camera's frame of the estimated pose at the
+    exposure (through the vision emulator's sensor), or the truth sample of it; before
+    its first estimate from hoop = (q_c, nu_h), a nominal hoop state. Returns the wall
+    time taken [s]. The spare's logs are silenced (its first-tick warnings are not the
+    run's); a tick it cannot compute (a law out of its domain) ends the warm-up."""
     if ticks < 0:
         raise ValueError(f"warm-up ticks must be >= 0, got {ticks}")
     started = time.perf_counter()
@@ -75,13 +76,19 @@ def warm_up(spare: TickParts, hoop: tuple[np.ndarray, np.ndarray], q: np.ndarray
             else:
                 q_p, qp_dot = q, v
             estimator.pole(k, q_p)
-            if k % ticks_per_frame == 0:
-                estimate = estimator.estimate
-                q_c, nu_h = hoop if estimate is None else (estimate.q_c, estimate.nu_h)
-                _measure(estimator, sensor, model, k, T, np.concatenate([q_c, q_p]), nu_h)
+            if sensor is None and k % ticks_per_frame == 0:  # the sample of tick k
+                estimator.sample(k, *(hoop if estimator.estimate is None else
+                                      (estimator.estimate.q_c, estimator.estimate.nu_h)))
             result = tick.step(k, q_p, qp_dot)
             if result.out is None:
                 break
+            if sensor is not None and k % ticks_per_frame == 0:  # exposed at k, due later
+                q_c = hoop[0] if result.estimate is None else result.estimate.q_c
+                frame = sensor.frame(*model.hoop_pose_world(np.concatenate([q_c, q_p])),
+                                     *model.pole_pose_world(np.concatenate([q_c, q_p])),
+                                     k * T)
+                estimator.frame(k, (frame.R_wh, frame.o_h, frame.covariance) if frame.ok
+                                else None)
             effort, names = result.out.u, model.pole_names
             if arm is not None:
                 shaped = arm.torques(k, effort)
@@ -94,13 +101,3 @@ def warm_up(spare: TickParts, hoop: tuple[np.ndarray, np.ndarray], q: np.ndarray
         logging.disable(previous)
     return time.perf_counter() - started
 
-
-def _measure(estimator: TruthSamples | CameraEstimator, sensor: CameraPoseSensor | None,
-             model: HoopPoleModel, k: int, T: float, q: np.ndarray, nu_h: np.ndarray) -> None:
-    """The hoop input of vision instant k for the state q (hoop rates nu_h): the camera's
-    frame of that pose (the sensor's noise and covariance), or the truth sample."""
-    if sensor is None:
-        estimator.sample(k, q[:5], nu_h)
-        return
-    frame = sensor.frame(*model.hoop_pose_world(q), *model.pole_pose_world(q), k * T)
-    estimator.frame(k, (frame.R_wh, frame.o_h, frame.covariance) if frame.ok else None)
