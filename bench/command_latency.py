@@ -2,10 +2,11 @@
 publish time of the command stamped t_k after that of the state of t_k (the DDS source
 timestamps the bag keeps), by tick of the camera's cycle (k mod ticks_per_frame: the
 ticks after a frame's due tick are where a late frame is fused), and the commands that
-went out after the next state (the plant had applied the late-command rule by then).
+went out after the next state (the plant had applied the late-command rule by then), and
+those of the first ticks (the start-up, where the controller's first runs were slow).
 
 Run: .venv/bin/python bench/command_latency.py RUN_FOLDER [--topic /arm/effort_cmd]
-     [--ticks-per-frame 4]
+     [--ticks-per-frame 4] [--first 20]
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ def main() -> None:
                              "plant)")
     parser.add_argument("--period", type=float, default=0.005, help="control period [s]")
     parser.add_argument("--ticks-per-frame", type=int, default=4)
+    parser.add_argument("--first", type=int, default=20,
+                        help="print the first FIRST ticks' delays (the start-up)")
     args = parser.parse_args()
     period_ns = round(args.period * 1e9)
     published: dict[str, dict[int, int]] = {POLE_JOINT_STATES: {}, args.topic: {}, CLOCK: {}}
@@ -48,6 +51,11 @@ def main() -> None:
     n = args.ticks_per_frame
     for r in range(n):
         print(f"  k mod {n} = {r}: {line(after[ticks % n == r])}")
+    start = ticks < ticks[0] + args.first
+    print(f"  ticks {ticks[0]}-{ticks[start][-1]} [ms]: "
+          + " ".join(f"{x:.1f}" + ("*" if x_late else "")
+                     for x, x_late in zip(after[start], late[start], strict=True))
+          + " (*: after the next state)")
     clocks = np.array([clock[k] - state[k] for k in ticks if k in clock]) * 1e-6
     print(f"/clock after the joint state [ms]: {line(clocks)}")
 
