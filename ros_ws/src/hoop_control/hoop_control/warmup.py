@@ -5,18 +5,18 @@ The controller's first ticks are its slowest: every code path's first run (the f
 solves of the law and of the arm's shaping, the first Pinocchio calls, the camera
 filter's first update and re-propagation, lazy imports, numpy's and scipy's first
 allocations and caches). Measured ROS-free on the arm (`bench/warmup_ticks.py`): ticks
-0-1 took 18.8 and 7.7 ms against about 1 ms from tick 2 on; the graph's real-time arm run
-held 12 of its first 14 ticks and stopped within 0.8 s. hoop_sim starts its wall clock
-with the controller's first command, so whatever is done before that command is off the
-clock: the node runs `warm_up` on a spare `TickParts` (built as the real ones, from the
+0-1 took 10-19 and 2-8 ms against about 1 ms from tick 2 on; a real-time arm run of the
+graph once held 12 of its first 14 ticks and stopped within 0.8 s. hoop_sim starts its
+wall clock with the controller's first command, so whatever is done before that command
+is off the clock: the node runs `warm_up` on a spare `TickParts` (built as the real ones, from the
 same settings and prior, with a model of its own) with the first tick's measured pole
 (or arm joints) held, and synthetic hoop inputs consistent with its own estimate (the
 camera's frames of the estimated hoop, through the vision emulator's sensor model; the
 truth samples of it), then drops it. The real tick, its estimator, controller, arm and
 model, is untouched: its commands are bit for bit those without the warm-up (the graph's
 lockstep run equals the offline loop, `tests/ros`). What is module-level (imports,
-caches, compiled code) is shared and warm afterwards: in the measurement above a second
-instance's first tick took 0.85 ms.
+caches, compiled code) is shared and warm afterwards: in the measurement above the real
+first tick then took 0.6-4.8 ms.
 """
 
 from __future__ import annotations
