@@ -125,7 +125,7 @@ from hoop_core.control.controller import (
 )
 from hoop_core.control.degraded import tick_policy
 from hoop_core.control.tick import ControlTick, stop_message
-from hoop_core.estimation.camera_estimator import HoopEstimate, Prior, handover_prior
+from hoop_core.estimation.camera_estimator import HoopEstimate, Prior
 from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
 from hoop_core.model import HoopPoleModel
 from hoop_core.params import CONTACT_COORDS, Params
@@ -272,17 +272,12 @@ class ControlNode(GraphNode):
         self.estimator, self.tick, self.arm = parts.estimator, parts.tick, parts.arm
         # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
         self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
-        # The warm-up's spare (hoop_control.warmup), its nominal hoop the prior's or the
-        # paper's start; run at the first pole state, dropped after.
+        # The warm-up's spare (hoop_control.warmup: the real tick's prior, so that
+        # without one the camera's start from frames is run too; its nominal hoop the
+        # prior's or the paper's start); run at the first pole state, dropped after.
         self._spare: tuple[TickParts, tuple[np.ndarray, np.ndarray]] | None = None
         if s.warmup_ticks:
-            if prior is None:
-                q0, nu0 = initial_state(self.model)
-                nominal = (q0[:5], nu0[:2])
-            else:
-                nominal = (prior[0][:5].copy(), prior[0][5:].copy())
-            own_model = HoopPoleModel(self.model.params, self.model.carrier)
-            self._spare = (s.tick_parts(handover_prior(*nominal), own_model), nominal)
+            self._spare = spare_parts(s, prior)
         self.stop_reason: str | None = None
         self._pub_effort = self.graph_publisher(JointState, POLE_EFFORT_CMD)
         self._pub_estimate = self.graph_publisher(JointState, HOOP_CONTACT_STATE)
@@ -646,6 +641,20 @@ class ControlNode(GraphNode):
         if self.arm is not None and self.arm.controller.warning:
             return WARN, f"running, arm: {self.arm.controller.last_event}", values
         return OK, "running" if self._commands else "waiting for states", values
+
+
+def spare_parts(s: ControlSettings, prior: Prior | None
+                ) -> tuple[TickParts, tuple[np.ndarray, np.ndarray]]:
+    """The warm-up's spare tick (with a model and a prior of its own, copied from the real
+    tick's `prior`) and its nominal hoop state (q_c, nu_h): the prior's, else the paper's
+    start."""
+    if prior is None:
+        q0, nu0 = initial_state(s.model)
+        nominal = (q0[:5], nu0[:2])
+    else:
+        nominal = (prior[0][:5].copy(), prior[0][5:].copy())
+    own = None if prior is None else (prior[0].copy(), prior[1].copy())
+    return s.tick_parts(own, HoopPoleModel(s.model.params, s.model.carrier)), nominal
 
 
 def contact_estimate(t_ns: int, estimate: HoopEstimate, q_est: np.ndarray,

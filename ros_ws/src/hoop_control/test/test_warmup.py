@@ -4,6 +4,8 @@ commands bit for bit those without them."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 import yaml
@@ -11,8 +13,6 @@ from hoop_graph.params import COMMON_SPECS, check_config, default_config_files
 
 from hoop_control import control_node
 from hoop_control.warmup import TickParts, warm_up
-from hoop_core.estimation.camera_estimator import handover_prior
-from hoop_core.model import HoopPoleModel
 from hoop_core.scenario import initial_state
 
 pytestmark = pytest.mark.slow
@@ -30,19 +30,24 @@ def _settings(**changes: object) -> control_node.ControlSettings:
         check_config([*COMMON_SPECS, *control_node.SPECS], values))
 
 
+@functools.cache
+def _case(name: str):
+    """(settings, prior, measured joints (q, v)): the main configuration (the arm on the
+    camera, handed the orbit, its joints on the orbit's start), the ideal pole on truth
+    samples or on the camera (no prior) at the paper's start."""
+    if name == "arm-camera":
+        s = _settings(plant="talos_arm", mode="realtime")
+        q, nu = s.arm.orbit_start(s.arm.make_arm())
+        return s, s.arm.orbit_prior(), (q[5:], nu[2:])
+    s = _settings(estimator=name.removeprefix("ideal-").replace("truth", "truth_samples"),
+                  mode="realtime")
+    q, nu = initial_state(s.model)
+    return s, None, (q[5:], nu[2:])
+
+
 @pytest.fixture(scope="module", params=["arm-camera", "ideal-truth"])
 def case(request):
-    """(settings, prior, nominal hoop, measured joints (q, v)): the main configuration
-    (the arm on the camera, handed the orbit, its joints on the orbit's start) or the
-    ideal pole on truth samples at the paper's start."""
-    if request.param == "arm-camera":
-        s = _settings(plant="talos_arm", mode="realtime")
-        prior = s.arm.orbit_prior()
-        q, nu = s.arm.orbit_start(s.arm.make_arm())
-        return s, prior, (prior[0][:5], prior[0][5:]), (q[5:], nu[2:])
-    s = _settings(estimator="truth_samples", mode="realtime")
-    q, nu = initial_state(s.model)
-    return s, None, (q[:5], nu[:2]), (q[5:], nu[2:])
+    return _case(request.param)
 
 
 def _commands(s: control_node.ControlSettings, parts: TickParts,
@@ -71,23 +76,31 @@ def _commands(s: control_node.ControlSettings, parts: TickParts,
 
 
 def test_the_warm_up_leaves_the_commands_bit_for_bit(case):
-    s, prior, nominal, (q, v) = case
+    s, prior, (q, v) = case
+    spare, nominal = control_node.spare_parts(s, prior)
     cold = _commands(s, s.tick_parts(prior), nominal, q, v)
     real = s.tick_parts(prior)
-    spare = s.tick_parts(handover_prior(*nominal),
-                         HoopPoleModel(s.model.params, s.model.carrier))
     warm_up(spare, nominal, q, v, s.ticks_per_frame)
-    # the spare ran the law, and on the camera fused the frames it was given
-    assert np.isfinite(spare.tick.last_out.xi).all()
-    if spare.estimator.name == "camera":
-        assert spare.estimator.core.counters.as_dict()["fused"] >= 5
     warm = _commands(s, real, nominal, q, v)
     assert any(np.abs(u).max() > 0.0 for u in warm)
     for k, (a, b) in enumerate(zip(cold, warm, strict=True)):
         assert np.array_equal(a, b), k
 
 
+@pytest.mark.parametrize("name", ["arm-camera", "ideal-camera"])
+def test_the_warm_up_runs_the_law_and_the_camera_filter(name):
+    """The spare ran the law (xi defined) on an estimate that fused its frames: handed the
+    orbit on the arm; on the ideal pole without a prior, the camera's start from two
+    frames first (the path the real run takes)."""
+    s, prior, (q, v) = _case(name)
+    spare, nominal = control_node.spare_parts(s, prior)
+    warm_up(spare, nominal, q, v, s.ticks_per_frame)
+    assert np.isfinite(spare.tick.last_out.xi).all()
+    assert spare.estimator.core.counters.as_dict()["fused"] >= 5
+
+
 def test_a_negative_warm_up_is_refused(case):
-    s, prior, nominal, (q, v) = case
+    s, prior, (q, v) = case
+    spare, nominal = control_node.spare_parts(s, prior)
     with pytest.raises(ValueError, match="warm-up ticks"):
-        warm_up(s.tick_parts(prior), nominal, q, v, s.ticks_per_frame, -1)
+        warm_up(spare, nominal, q, v, s.ticks_per_frame, -1)
