@@ -51,10 +51,13 @@ from hoop_graph.params import (
 )
 from rclpy.parameter import Parameter
 
+from hoop_core.model import HoopPoleModel
 from hoop_core.params import Params
+from hoop_core.scenario import initial_state
 from hoop_core.vision.sensor import CameraConfig, PoseFrame
 
 NODE_NAME = "hoop_vision_emu"
+WARMUP_FRAMES = 5  # dry frames before the start (`warm_up`)
 _D = Parameter.Type.DOUBLE
 _I = Parameter.Type.INTEGER
 
@@ -139,6 +142,8 @@ class VisionNode(GraphNode):
         s = VisionSettings.from_params(self.params)
         self._frame_ns, self._latency_ns = s.frame_ns, s.latency_ns
         self.sensor = s.camera.sensor(s.params, self.params["seed"])
+        took = warm_up(s, self.params["seed"])
+        self.get_logger().info(f"warm-up: {WARMUP_FRAMES} dry frames in {took * 1e3:.0f} ms")
         self._pub = self.graph_publisher(PoseWithCovarianceStamped, HOOP_POSE_ESTIMATE)
         # Truth poses by stamp until both of a tick are in; frames waiting for their time.
         self._hoop: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -223,6 +228,28 @@ class VisionNode(GraphNode):
         if s.pnp_failures > failures:
             return WARN, f"PnP failed on {s.pnp_failures - failures} frames lately", values
         return OK, "publishing", values
+
+
+def warm_up(settings: VisionSettings, seed: int, frames: int = WARMUP_FRAMES) -> float:
+    """Dry frames of the hoop at the paper's start on a spare sensor (its own random
+    numbers and PnP start: the run's frames are untouched), their messages built, before
+    the node starts: the first runs of the projection, PnP and message code off the clock
+    (issue #16: in a real-time run of the ideal pole the first frame took 49 ms and the
+    camera was 0.24-0.44 s behind over its first seconds, 5 ms per frame later). Returns
+    the wall time taken [s]."""
+    model = HoopPoleModel(settings.params, "xy_rxry")
+    q, _ = initial_state(model)
+    poses = (*model.hoop_pose_world(q), *model.pole_pose_world(q))
+    sensor = settings.camera.sensor(settings.params, seed)
+    started = time.perf_counter()
+    for i in range(frames):
+        exposure_ns = i * settings.frame_ns
+        frame = sensor.frame(*poses, exposure_ns * 1e-9)
+        if frame.ok:
+            pose_with_covariance(exposure_ns, frame.R_wh, frame.o_h, frame.covariance)
+        else:
+            no_estimate(exposure_ns, frame.status)
+    return time.perf_counter() - started
 
 
 def main(argv: Sequence[str] | None = None) -> int:
