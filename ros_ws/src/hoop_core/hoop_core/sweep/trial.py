@@ -177,6 +177,7 @@ def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
                           reaction=reaction)
     summary = summarize(run, true, "xy_rxry", gamma_dot_d, Z_OD, math.nan)
     summary["late_commands"] = getattr(plant, "late_ticks", 0)
+    summary["time_to_capture"] = time_to_capture(run, Z_OD, gamma_dot_d)
     if spec.estimator == "camera":
         summary["est"] = estimation_summary(run)
         summary["frames"] = dataclasses.asdict(estimator.estimator.core.counters)
