@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+from hoop_core.arm.arm_mode import ArmSetup
 from hoop_core.arm.closed_loop import run_arm_closed_loop
 from hoop_core.arm.feasibility import (
     ARM_CAPTURE,
@@ -56,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--name", default="variant", help="the variant's name in the lines")
     parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
                         help="ARM_CAPTURE fields changed (floats; 'none' for None)")
+    parser.add_argument("--qp", nargs="*", default=[], metavar="NAME=VALUE",
+                        help="QPSettings fields changed")
     parser.add_argument("--out", type=Path, default=None, help="JSON lines (appended)")
     args = parser.parse_args(argv)
     changes = {}
@@ -64,6 +67,18 @@ def main(argv: list[str] | None = None) -> int:
         if name not in CaptureConfig.__dataclass_fields__:
             parser.error(f"unknown CaptureConfig field {name!r}")
         changes[name] = _value(name, text)
+    qp_changes = {}
+    for item in args.qp:
+        name, _, text = item.partition("=")
+        qp_changes[name] = (text == "true") if text in ("true", "false") else float(text)
+    if qp_changes:
+        original = ArmSetup.make_shaping
+
+        def make_shaping(self, arm):
+            shaping = original(self, arm)
+            shaping.settings = dataclasses.replace(shaping.settings, **qp_changes)
+            return shaping
+        ArmSetup.make_shaping = make_shaping
     logging.getLogger("hoop_core.arm").setLevel(logging.ERROR)
     spec = load_spec(args.study)
     scenario = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
@@ -79,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
                                       start=scenario.initial_state(model, init),
                                       controller_config=config)
         run = arm_run.run
-        record = {"variant": args.name, "changes": changes, "trial": index, **init,
+        record = {"variant": args.name, "changes": changes, "qp_changes": qp_changes, "trial": index, **init,
                   "duration": args.duration, "stopped": run.stop_reason != "completed",
                   "stop_reason": run.stop_reason, "t_end": float(run.t[-1]),
                   "z_o_end": float(run.q[-1, 2]), "psi_end": float(run.q[-1, 1]),

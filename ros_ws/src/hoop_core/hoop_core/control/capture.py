@@ -87,6 +87,9 @@ class CaptureConfig:
     climb_saturation_rate: float = 0.05
     climb_saturation_end: float = 2.0
     lqr_gamma_scale: float | None = None
+    eta2_scale: float | None = None
+    capture_spin: float | None = None
+    spin_release: float = 0.01
     handover_band: tuple[float, float, float] = (0.005, 0.02, 0.01)
     handover_settle: float = 1.0
     handover_time: float = 2.0
@@ -109,7 +112,7 @@ class CaptureConfig:
             raise ValueError(f"capture handover_band must be three positive bounds, got "
                              f"{self.handover_band}")
         for name in ("z_rate", "xi1_saturation_start", "climb_saturation_start",
-                     "lqr_gamma_scale"):
+                     "lqr_gamma_scale", "capture_spin", "eta2_scale"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive or None, got {value}")
@@ -145,12 +148,14 @@ class ReferenceGovernor:
         self.climb: float | None = math.nan
         self._t = math.nan
         self._hold = False
+        self.spin_released = config.capture_spin is None
         self.held_updates = 0  # updates whose references were held (`hold`)
 
     def reset(self) -> None:
         """Forget the references: the next update starts them afresh."""
         self.gamma_dot_ref = self.z_ref = self.delta = self.climb = self._t = math.nan
         self._hold = False
+        self.spin_released = self.config.capture_spin is None
 
     def hold(self) -> None:
         """The actuators could not apply the last input: the next update keeps the
@@ -171,9 +176,12 @@ class ReferenceGovernor:
         `self.delta`. on_orbit (first call only): the hoop starts on the orbit, nothing to
         capture: the references start at their targets. ValueError if time goes back."""
         config = self.config
+        if not self.spin_released and abs(z_o - self.z_od) <= config.spin_release:
+            self.spin_released = True
         if math.isnan(self._t) and on_orbit:
             self.gamma_dot_ref, self.z_ref = self.gamma_dot_d, self.z_od
             self.delta, self.climb = self.xi1_saturation, None
+            self.spin_released = True
         elif math.isnan(self._t):
             self.gamma_dot_ref = gamma_dot
             self.z_ref = z_o if config.z_rate is not None else self.z_od
@@ -188,8 +196,9 @@ class ReferenceGovernor:
             if self._hold:
                 self.held_updates += 1
                 dt = 0.0
-            self.gamma_dot_ref = _towards(self.gamma_dot_ref, self.gamma_dot_d,
-                                          self.config.gamma_dot_rate * dt)
+            spin = (self.gamma_dot_d if self.spin_released
+                    else config.capture_spin * self.gamma_dot_d)
+            self.gamma_dot_ref = _towards(self.gamma_dot_ref, spin, config.gamma_dot_rate * dt)
             if config.z_rate is not None:
                 self.z_ref = _towards(self.z_ref, self.z_od, config.z_rate * dt)
             if self.delta is not None and self.xi1_saturation is not None:

@@ -146,6 +146,11 @@ class HoopController:
             gains = replace(gains, gamma_dot_d=gamma_dot_ref, z_od=z_ref,
                             xi1_saturation=self.governor.delta,
                             climb_saturation=self.governor.climb)
+        # the capture's hand-over weight (1: the law's LQR and psi gain)
+        w = 1.0 if self.handover is None else self.handover.update(t, q, nu)
+        if w < 1.0 and self.config.capture.eta2_scale is not None:
+            scale = self.config.capture.eta2_scale
+            gains = replace(gains, k_eta2=gains.k_eta2 * (scale + (1.0 - scale) * w))
         hoop = backstepping_law(q[:5], nu[:2], gains, self.model.params.l_h)
         u_p = npfl_u_p(proj, reduced, hoop.v_p)  # (14)
         if self.stabilizer is None:
@@ -153,10 +158,8 @@ class HoopController:
         else:
             x = np.concatenate([q[5:], nu[2:]])
             u_q = self.stabilizer.u_q(x, t, q.item(3))  # (44)
-            if self.handover is not None:
-                w = self.handover.update(t, q, nu)
-                if w < 1.0:
-                    u_q = w * u_q + (1.0 - w) * self.capture_stabilizer.u_q(x, t, q.item(3))
+            if w < 1.0:
+                u_q = w * u_q + (1.0 - w) * self.capture_stabilizer.u_q(x, t, q.item(3))
         u = pole_input(M_p, proj, u_p, u_q)  # (10)
         v_p = hoop.v_p
         if self.guard is not None:
