@@ -222,6 +222,31 @@ def test_controller_blends_the_capture_lqr_into_the_laws(model: HoopPoleModel) -
                                rtol=1e-9, atol=1e-9)
 
 
+def test_controller_stiffens_the_psi_loop_until_the_hand_over(model: HoopPoleModel) -> None:
+    """With eta2_scale, k_eta2 of (22) is the law's times the scale before the hand-over
+    (the same u as a law whose k_eta2 is scaled, with the capture's LQR) and the law's
+    once handed over (w = 1: the same u as without the scale)."""
+    capture = CaptureConfig(lqr_gamma_scale=0.1, eta2_scale=2.0, handover_settle=0.0,
+                            handover_time=0.0, guard=False)
+    q, nu = launch_draw(model, GAMMA_DOT_D, 0, 3)
+    controller = HoopController(model, _config(capture=capture))
+    plain = dataclasses.replace(capture, eta2_scale=None)
+    stiff = HoopController(model, _config(capture=plain).with_backstepping(
+        k_eta2=2.0 * _config().backstepping.k_eta2))
+    law = HoopController(model, _config(capture=plain))
+    before = controller.step(0.0, q, nu)
+    np.testing.assert_allclose(before.u, stiff.step(0.0, q, nu).u, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(before.u, law.step(0.0, q, nu).u)
+    on, nu_on = q.copy(), nu.copy()
+    on[1] = on[4] = 0.0
+    on[2], nu_on[0] = 0.3, GAMMA_DOT_D
+    controller.step(0.005, on, nu_on)  # on the orbit, no settling, no ramp: handed over
+    law.step(0.005, on, nu_on)
+    assert controller.handover.weight == 1.0
+    np.testing.assert_allclose(controller.step(0.01, q, nu).u, law.step(0.01, q, nu).u,
+                               rtol=1e-12, atol=1e-12)
+
+
 class _FixedEstimate:
     """An estimator that always gives the same fresh estimate (the tick's interface)."""
 
@@ -254,7 +279,8 @@ def test_the_tick_holds_the_governor_when_the_actuators_limit(model: HoopPoleMod
 def test_capture_config_rejects_bad_values() -> None:
     for bad in ({"gamma_dot_rate": 0.0}, {"normal_min": -1.0}, {"z_rate": math.nan},
                 {"facets": 2}, {"friction_max": math.inf}, {"climb_saturation_start": 0.0},
-                {"climb_saturation_rate": -1.0}, {"climb_saturation_end": math.nan}):
+                {"climb_saturation_rate": -1.0}, {"climb_saturation_end": math.nan},
+                {"eta2_scale": 0.0}, {"eta2_scale": 2.0, "lqr_gamma_scale": None}):
         with pytest.raises(ValueError, match="capture"):
             CaptureConfig(**bad)
 

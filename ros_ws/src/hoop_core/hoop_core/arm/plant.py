@@ -467,14 +467,7 @@ class ArmPlant:
             raise ValueError(f"duration must be positive, got {duration}")
         wrench = self.torque_plant.wrist_wrench
         try:
-            settings = getattr(self.shaping, "settings", None)
-            if settings is not None and (settings.hoop_priority or settings.hoop_first):
-                from hoop_core.arm.qp_shaping import hoop_sensitivity
-                q_m, nu_m, _ = model_state(self.arm, q, nu)
-                M_h, _, T_h, _, _ = self.model.terms(q_m, nu_m)
-                out = self.shaping.step(q[5:], nu[2:], u, wrench, hoop_sensitivity(M_h, T_h))
-            else:
-                out = self.shaping.step(q[5:], nu[2:], u, wrench)
+            out = self.shaping.step(q[5:], nu[2:], u, wrench)
         except np.linalg.LinAlgError as error:
             self._stopped = f"inertia shaping: {error}"
             return self._read(math.nan, math.nan, 0, self._stopped)

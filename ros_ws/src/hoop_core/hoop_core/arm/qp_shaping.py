@@ -74,7 +74,7 @@ from hoop_core.arm.inertia_shaping import (
     ShapingOutput,
     ShapingTerms,
 )
-from hoop_core.arm.talos import MODEL_INDEX, TalosArm
+from hoop_core.arm.talos import TalosArm
 from hoop_core.proxqp import proxqp
 
 _LOG = logging.getLogger(__name__)
@@ -117,13 +117,9 @@ class QPSettings:
     box_penalty: float = 1e3
     velocity_feedforward: float = 1.0
     acceleration_feedback: float = 1.0
-    hoop_priority: float = 0.0
-    hoop_first: bool = False
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if isinstance(value, bool):
-                continue
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"QP setting {name} must be non-negative and finite, got "
                                  f"{value}")
@@ -154,14 +150,6 @@ def viability_upper(q: np.ndarray, v: np.ndarray, q_max: np.ndarray,
     root = np.where(disc >= 0.0, (np.sqrt(np.maximum(disc, 0.0)) - b) / (2.0 * T * T),
                     -v / T - 0.5 * deceleration)
     return np.minimum(one_step, root)
-
-
-def hoop_sensitivity(M_h: np.ndarray, T_h: np.ndarray) -> np.ndarray:
-    """R = L_h^-1 T_h (2 x 4), M_h = L_h L_h^T: |R e|^2 is the hoop's kinetic-energy
-    metric of the hoop acceleration error M_h^-1 T_h e that a pole acceleration error e
-    causes, by (1)."""
-    L = np.linalg.cholesky(M_h)
-    return np.linalg.solve(L, T_h)
 
 
 @dataclass(frozen=True)
@@ -280,7 +268,6 @@ class QPShapingController:
         self.last_solve_time = 0.0
         self.disturbance = np.zeros(n)
         self._last_motion: tuple[np.ndarray, np.ndarray] | None = None
-        self._hoop: np.ndarray | None = None
         self._initialized = False
         self._qp = self._new_qp()
 
@@ -327,8 +314,7 @@ class QPShapingController:
         return JointBox(lower, upper, lower_is_position, upper_is_position, conflict)
 
     def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
-             hoop_wrench: np.ndarray | None = None,
-             hoop_sensitivity: np.ndarray | None = None) -> ShapingOutput:
+             hoop_wrench: np.ndarray | None = None) -> ShapingOutput:
         """Torques for the measured arm state (q [rad], v [rad/s]), the commanded u (4)
         and the measured hoop wrench on the pole (6, world axes; None for no hoop), inside
         every bound (module docstring). ValueError on bad input, LinAlgError at a
@@ -358,7 +344,6 @@ class QPShapingController:
                                  saturated=self._no_joint, qp_dd_des=terms.qp_dd,
                                  s_dd_des=terms.s_dd, pole=terms.pole,
                                  qp_dd_applied=terms.qp_dd, u_applied=u)
-        self._hoop = hoop_sensitivity
         solution = self.solve_qp(terms, box)
         limit = self.arm.effort_limit
         offset = terms.nle - terms.J.T @ terms.wrench  # tau = M qdd + offset
@@ -393,12 +378,7 @@ class QPShapingController:
 
     def _hessian(self, terms: ShapingTerms, Js: np.ndarray, weights: np.ndarray
                  ) -> np.ndarray:
-        H = Js.T @ (weights[:, None] * Js) + self.settings.null_space_weight * terms.M
-        beta = self.settings.hoop_priority
-        if beta and self._hoop is not None and not self.settings.hoop_first:
-            R = self._hoop @ Js[MODEL_INDEX]
-            H = H + beta * (R.T @ R)
-        return H
+        return Js.T @ (weights[:, None] * Js) + self.settings.null_space_weight * terms.M
 
     def _new_qp(self) -> proxqp.dense.QP:
         """A ProxQP dense problem of this size (n = 7, no equality, 7 effort rows, the
@@ -418,11 +398,6 @@ class QPShapingController:
         ProxQP fails, named with its status."""
         Js, weights = self.task_matrices(terms)
         H = self._hessian(terms, Js, weights)
-        hoop_first = self.settings.hoop_first and self._hoop is not None
-        if hoop_first:  # level 1: the hoop's rows, the task a tie-breaker
-            R = self._hoop @ Js[MODEL_INDEX]
-            H_task = H
-            H = R.T @ R + self.settings.hoop_priority * H
         g = -H @ terms.qdd
         offset = terms.nle - terms.J.T @ terms.wrench
         limit = self.arm.effort_limit
@@ -451,8 +426,6 @@ class QPShapingController:
             self.qp_iterations += int(results.info.iter)
             self.last_solve_time = time.perf_counter() - started
             z, qdd = results.z.copy(), results.x.copy()
-            if hoop_first:
-                qdd, z = self._level_two(terms, box, H_task, R, qdd, lower_tau, upper_tau, z)
             return QPSolution(qdd, np.abs(z[:n]) > tol, z[n:] < -tol, z[n:] > tol, False,
                               self._task_error(terms, qdd, Js, weights), z)
         # No motion meets every bound (the torques cannot brake hard enough): the effort
@@ -478,21 +451,6 @@ class QPShapingController:
                           qdd >= box.upper - slack, True,
                           self._task_error(terms, qdd, Js, weights),
                           np.concatenate([z, np.zeros(n)]))
-
-    def _level_two(self, terms, box, H, R, qdd1, lower_tau, upper_tau, z1):
-        n = self.arm.nq
-        qp = proxqp.dense.QP(n, R.shape[0], n, True)
-        qp.settings.eps_abs = self.settings.eps_abs
-        qp.settings.eps_rel = 0.0
-        qp.settings.max_iter = int(self.settings.max_iter)
-        qp.settings.verbose = False
-        qp.init(H, -H @ terms.qdd, R, R @ qdd1, terms.M, lower_tau, upper_tau, box.lower,
-                box.upper)
-        qp.solve()
-        if qp.results.info.status != proxqp.PROXQP_SOLVED:
-            self.level_two_failures = getattr(self, "level_two_failures", 0) + 1
-            return qdd1, z1
-        return qp.results.x.copy(), qp.results.z.copy()
 
     def task_error(self, terms: ShapingTerms, qdd: np.ndarray) -> float:
         """|Js (qdd - qdd*)|_W / |s_dd*|_W: the task's error relative to its demand."""

@@ -21,7 +21,8 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   less of an arm at its limits while the hoop is caught; once the hoop has stayed within
   `handover_band` of the orbit's targets for `handover_settle`, the gain moves linearly
   to the law's own over `handover_time` (monotone: it never goes back; a start on the
-  orbit has the law's at once).
+  orbit has the law's at once). With `eta2_scale` the psi loop's gain k_eta2 of (22) is
+  scaled during the capture and handed over with the same weight (`HoopController`).
 - `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
   is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
   u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
@@ -64,8 +65,11 @@ class CaptureConfig:
     None: off), widened at climb_saturation_rate [m/s] and removed (the law's f_psi) once
     it reaches climb_saturation_end [m];
     lqr_gamma_scale: the pole LQR's gamma_scale during the capture (None: the law's own
-    design throughout); handover_band: (|z_o - z_od| [m], |gamma_dot - gamma_dot_d|
-    [rad/s], |psi| and |phi| [rad]) inside which the hoop counts as on the orbit;
+    design throughout); eta2_scale: k_eta2 of (22) times this during the capture, back to
+    the law's with the LQR's hand-over weight w, k_eta2 (eta2_scale + (1 - eta2_scale) w)
+    (a stiffer psi loop; None: the law's k_eta2 throughout; needs lqr_gamma_scale);
+    handover_band: (|z_o - z_od| [m], |gamma_dot - gamma_dot_d| [rad/s], |psi| and |phi|
+    [rad]) inside which the hoop counts as on the orbit;
     handover_settle [s]: how long it must stay inside before the hand-over to the law's
     LQR; handover_time [s]: the hand-over's duration (`LqrHandover`);
     hold_on_limit: the governor holds its references over each period whose input the
@@ -88,8 +92,6 @@ class CaptureConfig:
     climb_saturation_end: float = 2.0
     lqr_gamma_scale: float | None = None
     eta2_scale: float | None = None
-    capture_spin: float | None = None
-    spin_release: float = 0.01
     handover_band: tuple[float, float, float] = (0.005, 0.02, 0.01)
     handover_settle: float = 1.0
     handover_time: float = 2.0
@@ -112,10 +114,13 @@ class CaptureConfig:
             raise ValueError(f"capture handover_band must be three positive bounds, got "
                              f"{self.handover_band}")
         for name in ("z_rate", "xi1_saturation_start", "climb_saturation_start",
-                     "lqr_gamma_scale", "capture_spin", "eta2_scale"):
+                     "lqr_gamma_scale", "eta2_scale"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive or None, got {value}")
+        if self.eta2_scale is not None and self.lqr_gamma_scale is None:
+            raise ValueError("capture eta2_scale needs lqr_gamma_scale (its hand-over "
+                             "weight ends the scaling)")
         if self.facets < 3:
             raise ValueError(f"capture facets must be at least 3, got {self.facets}")
 
@@ -148,14 +153,12 @@ class ReferenceGovernor:
         self.climb: float | None = math.nan
         self._t = math.nan
         self._hold = False
-        self.spin_released = config.capture_spin is None
         self.held_updates = 0  # updates whose references were held (`hold`)
 
     def reset(self) -> None:
         """Forget the references: the next update starts them afresh."""
         self.gamma_dot_ref = self.z_ref = self.delta = self.climb = self._t = math.nan
         self._hold = False
-        self.spin_released = self.config.capture_spin is None
 
     def hold(self) -> None:
         """The actuators could not apply the last input: the next update keeps the
@@ -176,12 +179,9 @@ class ReferenceGovernor:
         `self.delta`. on_orbit (first call only): the hoop starts on the orbit, nothing to
         capture: the references start at their targets. ValueError if time goes back."""
         config = self.config
-        if not self.spin_released and abs(z_o - self.z_od) <= config.spin_release:
-            self.spin_released = True
         if math.isnan(self._t) and on_orbit:
             self.gamma_dot_ref, self.z_ref = self.gamma_dot_d, self.z_od
             self.delta, self.climb = self.xi1_saturation, None
-            self.spin_released = True
         elif math.isnan(self._t):
             self.gamma_dot_ref = gamma_dot
             self.z_ref = z_o if config.z_rate is not None else self.z_od
@@ -196,9 +196,8 @@ class ReferenceGovernor:
             if self._hold:
                 self.held_updates += 1
                 dt = 0.0
-            spin = (self.gamma_dot_d if self.spin_released
-                    else config.capture_spin * self.gamma_dot_d)
-            self.gamma_dot_ref = _towards(self.gamma_dot_ref, spin, config.gamma_dot_rate * dt)
+            self.gamma_dot_ref = _towards(self.gamma_dot_ref, self.gamma_dot_d,
+                                          self.config.gamma_dot_rate * dt)
             if config.z_rate is not None:
                 self.z_ref = _towards(self.z_ref, self.z_od, config.z_rate * dt)
             if self.delta is not None and self.xi1_saturation is not None:
