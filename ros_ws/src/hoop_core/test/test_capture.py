@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +32,8 @@ from hoop_core.model import HoopPoleModel
 from hoop_core.offline import main
 from hoop_core.params import Params
 from hoop_core.report.capture import CaptureCriteria, capture_verdict
+from hoop_core.sweep.spec import init_names, load_spec
+from hoop_core.sweep.trial import draw
 
 PARAMS = Params.paper()
 GAMMA_DOT_D = paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h)
@@ -370,6 +373,7 @@ def test_launch_states_captured_inside_the_contact_constraints(model: HoopPoleMo
 
 
 ARM = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+STUDIES = Path(__file__).resolve().parents[4] / "studies"
 
 
 @pytest.mark.slow
@@ -390,6 +394,24 @@ def test_arm_launch_states_converge_inside_every_limit(index: int) -> None:
     verdict = capture_verdict(run, 5.0, ARM.z_od, ARM.gamma_dot_d, CaptureCriteria(tail=1.0))
     assert verdict["captured"], verdict["capture_failures"]
     assert arm_run.summary()["arm_contact_normal_min"] > 0.5
+
+
+@pytest.mark.slow
+def test_arm_captures_a_launch_that_v3_lost() -> None:
+    """Trial 132 of studies/arm_capture.yaml (z_o 0.254 m, phi +0.013, psi +0.033 rad, the
+    hoop low and sinking: v3's strategy lost it, a wrist past its velocity limit once the
+    hoop had fallen) with v4's `ARM_CAPTURE` (the stiffer psi loop): 12 s inside every
+    joint limit, inside SPEC §8's tail bounds over the last 2 s (measured: captured at
+    8.1 s in the 30 s run, docs/capture.md "v4")."""
+    model = HoopPoleModel(ARM.params, "xy_rxry")
+    values = draw(load_spec(STUDIES / "arm_capture.yaml"), 132).values
+    init = {k: v for k, v in values.items() if k in init_names()}
+    arm_run = run_arm_closed_loop(ARM, 12.0, start=ARM.initial_state(model, init))
+    run = arm_run.run
+    assert run.stop_reason == COMPLETED
+    assert arm_run.usage().peak_velocity_ratio < 1.0
+    verdict = capture_verdict(run, 12.0, ARM.z_od, ARM.gamma_dot_d, CaptureCriteria(tail=2.0))
+    assert verdict["captured"], verdict["capture_failures"]
 
 
 def test_arm_strategy_from_the_orbit_is_the_working_law_bit_for_bit() -> None:

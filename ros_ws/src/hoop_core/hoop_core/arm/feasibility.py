@@ -111,8 +111,12 @@ class ArmScenario:
 # of f_psi saturated as a whole at S = 0.2 m, widened at 0.05 m/s (`climb_saturation_*`):
 # a hoop launched low and sinking (phi > 0) otherwise asks psi_dot of 2-3 rad/s at once,
 # the wrists saturate for seconds and psi swings +-0.1 rad about a mean that decides the
-# launch by luck (docs/capture.md, "Where it failed").
-ARM_CAPTURE = CaptureConfig(lqr_gamma_scale=0.1, climb_saturation_start=0.2)
+# launch by luck (docs/capture.md, "Where it failed"). v4: the psi loop's k_eta2 of (22)
+# three times the law's during the capture, handed over with the LQR's weight
+# (`eta2_scale`): under the saturated QP the law's psi rate demand must outweigh the
+# capture LQR's share of the arm's motion for psi's mean to reverse a sinking phi
+# (docs/capture.md, "v4").
+ARM_CAPTURE = CaptureConfig(lqr_gamma_scale=0.1, climb_saturation_start=0.2, eta2_scale=3.0)
 
 
 def with_arm_capture(config: ControllerConfig, capture: CaptureConfig = ARM_CAPTURE
