@@ -5,25 +5,35 @@ late_command_rate) and with the real pole's mass 20 % off in the plant (plant_ch
 and the paper's start with the scenario's spin.
 
     .venv/bin/python bench/capture_arm_cases.py [--duration 30] [--cases orbit late ...]
-        [--out bench/results/capture_arm_cases.jsonl]
+        [--set eta2_scale=5 ...] [--out bench/results/capture_arm_cases.jsonl]
 
 Each case is one deterministic run (scenario spin1.5_lh045, near-top grasp, truth
 samples, the torque QP); one JSON line per case: the verdict's figures, the time to
 capture, the peak limit ratios, the QP's bound counts, the steady-state figures of the
-summary (the last 10 s of `hoop_core.report.metrics.summarize`).
+summary (the last 10 s of `hoop_core.report.metrics.summarize`). --set changes the arm's
+capture strategy `ARM_CAPTURE` for the cases that have it (recorded as `changes`).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import sys
 import time
 from pathlib import Path
 
+from capture_arm_screen import capture_changes  # bench/ is on sys.path when this script runs
+
 from hoop_core.arm.closed_loop import run_arm_closed_loop
-from hoop_core.arm.feasibility import ARM_SCENARIOS, DEFAULT_ARM_SCENARIO, steady_orbit_state
+from hoop_core.arm.feasibility import (
+    ARM_CAPTURE,
+    ARM_SCENARIOS,
+    DEFAULT_ARM_SCENARIO,
+    steady_orbit_state,
+    with_arm_capture,
+)
 from hoop_core.model import HoopPoleModel
 from hoop_core.report.capture import capture_verdict, time_to_capture
 from hoop_core.report.metrics import jsonable
@@ -47,8 +57,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
+                        help="ARM_CAPTURE fields changed (floats; 'none' for None)")
     parser.add_argument("--out", type=Path, default=None, help="JSON lines of the cases")
     args = parser.parse_args(argv)
+    try:
+        changes = capture_changes(args.set)
+    except ValueError as error:
+        parser.error(str(error))
+    strategy = with_arm_capture(SCENARIO.controller_config(capture=False),
+                                dataclasses.replace(ARM_CAPTURE, **changes))
     logging.getLogger("hoop_core.arm").setLevel(logging.ERROR)
     model = HoopPoleModel(SCENARIO.params, "xy_rxry")
     orbit = steady_orbit_state(SCENARIO)
@@ -58,10 +76,13 @@ def main(argv: list[str] | None = None) -> int:
         start = orbit if start_name == "orbit" else SCENARIO.initial_state(model)
         started = time.process_time()
         arm_run = run_arm_closed_loop(SCENARIO, args.duration, start=start,
-                                      controller_config=SCENARIO.controller_config(capture),
+                                      controller_config=(
+                                          strategy if capture
+                                          else SCENARIO.controller_config(capture=False)),
                                       **keywords)
         run = arm_run.run
         record: dict[str, object] = {"case": name, "duration": args.duration,
+                                     "changes": changes if capture else {},
                                      "stop_reason": run.stop_reason,
                                      "late_ticks": arm_run.late_ticks,
                                      "bound_periods": arm_run.bound_steps}

@@ -52,6 +52,18 @@ def _value(name: str, text: str) -> object:
     return float(text)
 
 
+def capture_changes(items: list[str]) -> dict[str, object]:
+    """CaptureConfig changes from NAME=VALUE items (floats; 'none' for None; true/false for
+    the flags); ValueError naming an unknown field."""
+    changes = {}
+    for item in items:
+        name, _, text = item.partition("=")
+        if name not in CaptureConfig.__dataclass_fields__:
+            raise ValueError(f"unknown CaptureConfig field {name!r}")
+        changes[name] = _value(name, text)
+    return changes
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the screen; returns the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -66,12 +78,10 @@ def main(argv: list[str] | None = None) -> int:
                         "per tick: the margins and decelerations are fixed at construction)")
     parser.add_argument("--out", type=Path, default=None, help="JSON lines (appended)")
     args = parser.parse_args(argv)
-    changes = {}
-    for item in args.set:
-        name, _, text = item.partition("=")
-        if name not in CaptureConfig.__dataclass_fields__:
-            parser.error(f"unknown CaptureConfig field {name!r}")
-        changes[name] = _value(name, text)
+    try:
+        changes = capture_changes(args.set)
+    except ValueError as error:
+        parser.error(str(error))
     qp_changes = {}
     for item in args.qp:
         name, _, text = item.partition("=")
