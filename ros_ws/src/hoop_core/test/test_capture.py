@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +32,8 @@ from hoop_core.model import HoopPoleModel
 from hoop_core.offline import main
 from hoop_core.params import Params
 from hoop_core.report.capture import CaptureCriteria, capture_verdict
+from hoop_core.sweep.spec import init_names, load_spec
+from hoop_core.sweep.trial import draw
 
 PARAMS = Params.paper()
 GAMMA_DOT_D = paper_gamma_dot_d(PARAMS.r_p, PARAMS.l_h)
@@ -222,6 +225,31 @@ def test_controller_blends_the_capture_lqr_into_the_laws(model: HoopPoleModel) -
                                rtol=1e-9, atol=1e-9)
 
 
+def test_controller_stiffens_the_psi_loop_until_the_hand_over(model: HoopPoleModel) -> None:
+    """With eta2_scale, k_eta2 of (22) is the law's times the scale before the hand-over
+    (the same u as a law whose k_eta2 is scaled, with the capture's LQR) and the law's
+    once handed over (w = 1: the same u as without the scale)."""
+    capture = CaptureConfig(lqr_gamma_scale=0.1, eta2_scale=2.0, handover_settle=0.0,
+                            handover_time=0.0, guard=False)
+    q, nu = launch_draw(model, GAMMA_DOT_D, 0, 3)
+    controller = HoopController(model, _config(capture=capture))
+    plain = dataclasses.replace(capture, eta2_scale=None)
+    stiff = HoopController(model, _config(capture=plain).with_backstepping(
+        k_eta2=2.0 * _config().backstepping.k_eta2))
+    law = HoopController(model, _config(capture=plain))
+    before = controller.step(0.0, q, nu)
+    np.testing.assert_allclose(before.u, stiff.step(0.0, q, nu).u, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(before.u, law.step(0.0, q, nu).u)
+    on, nu_on = q.copy(), nu.copy()
+    on[1] = on[4] = 0.0
+    on[2], nu_on[0] = 0.3, GAMMA_DOT_D
+    controller.step(0.005, on, nu_on)  # on the orbit, no settling, no ramp: handed over
+    law.step(0.005, on, nu_on)
+    assert controller.handover.weight == 1.0
+    np.testing.assert_allclose(controller.step(0.01, q, nu).u, law.step(0.01, q, nu).u,
+                               rtol=1e-12, atol=1e-12)
+
+
 class _FixedEstimate:
     """An estimator that always gives the same fresh estimate (the tick's interface)."""
 
@@ -254,7 +282,8 @@ def test_the_tick_holds_the_governor_when_the_actuators_limit(model: HoopPoleMod
 def test_capture_config_rejects_bad_values() -> None:
     for bad in ({"gamma_dot_rate": 0.0}, {"normal_min": -1.0}, {"z_rate": math.nan},
                 {"facets": 2}, {"friction_max": math.inf}, {"climb_saturation_start": 0.0},
-                {"climb_saturation_rate": -1.0}, {"climb_saturation_end": math.nan}):
+                {"climb_saturation_rate": -1.0}, {"climb_saturation_end": math.nan},
+                {"eta2_scale": 0.0}, {"eta2_scale": 2.0, "lqr_gamma_scale": None}):
         with pytest.raises(ValueError, match="capture"):
             CaptureConfig(**bad)
 
@@ -344,6 +373,7 @@ def test_launch_states_captured_inside_the_contact_constraints(model: HoopPoleMo
 
 
 ARM = ARM_SCENARIOS[DEFAULT_ARM_SCENARIO]
+STUDIES = Path(__file__).resolve().parents[4] / "studies"
 
 
 @pytest.mark.slow
@@ -364,6 +394,24 @@ def test_arm_launch_states_converge_inside_every_limit(index: int) -> None:
     verdict = capture_verdict(run, 5.0, ARM.z_od, ARM.gamma_dot_d, CaptureCriteria(tail=1.0))
     assert verdict["captured"], verdict["capture_failures"]
     assert arm_run.summary()["arm_contact_normal_min"] > 0.5
+
+
+@pytest.mark.slow
+def test_arm_captures_a_launch_that_v3_lost() -> None:
+    """Trial 132 of studies/arm_capture.yaml (z_o 0.254 m, phi +0.013, psi +0.033 rad, the
+    hoop low and sinking: v3's strategy lost it, a wrist past its velocity limit once the
+    hoop had fallen) with v4's `ARM_CAPTURE` (the stiffer psi loop): 12 s inside every
+    joint limit, inside SPEC §8's tail bounds over the last 2 s (measured: captured at
+    8.1 s in the 30 s run, docs/capture.md "v4")."""
+    model = HoopPoleModel(ARM.params, "xy_rxry")
+    values = draw(load_spec(STUDIES / "arm_capture.yaml"), 132).values
+    init = {k: v for k, v in values.items() if k in init_names()}
+    arm_run = run_arm_closed_loop(ARM, 12.0, start=ARM.initial_state(model, init))
+    run = arm_run.run
+    assert run.stop_reason == COMPLETED
+    assert arm_run.usage().peak_velocity_ratio < 1.0
+    verdict = capture_verdict(run, 12.0, ARM.z_od, ARM.gamma_dot_d, CaptureCriteria(tail=2.0))
+    assert verdict["captured"], verdict["capture_failures"]
 
 
 def test_arm_strategy_from_the_orbit_is_the_working_law_bit_for_bit() -> None:

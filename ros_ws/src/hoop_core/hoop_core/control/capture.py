@@ -21,7 +21,8 @@ Two parts, used by `HoopController` when `ControllerConfig.capture` is set:
   less of an arm at its limits while the hoop is caught; once the hoop has stayed within
   `handover_band` of the orbit's targets for `handover_settle`, the gain moves linearly
   to the law's own over `handover_time` (monotone: it never goes back; a start on the
-  orbit has the law's at once).
+  orbit has the law's at once). With `eta2_scale` the psi loop's gain k_eta2 of (22) is
+  scaled during the capture and handed over with the same weight (`HoopController`).
 - `ContactGuard`: the model's contact force on the hoop (`HoopPoleModel.contact_wrench`)
   is affine in the pole input u, F(u) = F(0) + dF/du u (the accelerations are affine in
   u, (1)-(2), and Newton-Euler on the hoop affine in the accelerations). When the law's u
@@ -64,8 +65,11 @@ class CaptureConfig:
     None: off), widened at climb_saturation_rate [m/s] and removed (the law's f_psi) once
     it reaches climb_saturation_end [m];
     lqr_gamma_scale: the pole LQR's gamma_scale during the capture (None: the law's own
-    design throughout); handover_band: (|z_o - z_od| [m], |gamma_dot - gamma_dot_d|
-    [rad/s], |psi| and |phi| [rad]) inside which the hoop counts as on the orbit;
+    design throughout); eta2_scale: k_eta2 of (22) times this during the capture, back to
+    the law's with the LQR's hand-over weight w, k_eta2 (eta2_scale + (1 - eta2_scale) w)
+    (a stiffer psi loop; None: the law's k_eta2 throughout; needs lqr_gamma_scale);
+    handover_band: (|z_o - z_od| [m], |gamma_dot - gamma_dot_d| [rad/s], |psi| and |phi|
+    [rad]) inside which the hoop counts as on the orbit;
     handover_settle [s]: how long it must stay inside before the hand-over to the law's
     LQR; handover_time [s]: the hand-over's duration (`LqrHandover`);
     hold_on_limit: the governor holds its references over each period whose input the
@@ -87,6 +91,7 @@ class CaptureConfig:
     climb_saturation_rate: float = 0.05
     climb_saturation_end: float = 2.0
     lqr_gamma_scale: float | None = None
+    eta2_scale: float | None = None
     handover_band: tuple[float, float, float] = (0.005, 0.02, 0.01)
     handover_settle: float = 1.0
     handover_time: float = 2.0
@@ -109,10 +114,13 @@ class CaptureConfig:
             raise ValueError(f"capture handover_band must be three positive bounds, got "
                              f"{self.handover_band}")
         for name in ("z_rate", "xi1_saturation_start", "climb_saturation_start",
-                     "lqr_gamma_scale"):
+                     "lqr_gamma_scale", "eta2_scale"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"capture {name} must be positive or None, got {value}")
+        if self.eta2_scale is not None and self.lqr_gamma_scale is None:
+            raise ValueError("capture eta2_scale needs lqr_gamma_scale (its hand-over "
+                             "weight ends the scaling)")
         if self.facets < 3:
             raise ValueError(f"capture facets must be at least 3, got {self.facets}")
 
