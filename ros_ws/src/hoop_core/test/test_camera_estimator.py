@@ -203,7 +203,7 @@ def test_the_estimate_waits_for_its_rates_and_they_match_their_covariance(seed) 
 
 @pytest.fixture(scope="module")
 def swinging_run() -> tuple[HoopPoleModel, Trajectory]:
-    """1.1 s of the paper's start with u = 0 held throughout (no estimate: the first
+    """2.1 s of the paper's start with u = 0 held throughout (no estimate: the first
     frames lost in a burst): the hoop, left alone, swings (|psi| to 0.5 rad, psi_dot to
     3 rad/s: the bursts study's failed starts, docs/vision.md)."""
     model = HoopPoleModel(PARAMS, "xy_rxry")
@@ -219,7 +219,7 @@ def swinging_run() -> tuple[HoopPoleModel, Trajectory]:
         def step(self, k, v_p, command=None):
             return None
 
-    run = run_closed_loop(model, HoopController(model, config), *initial_state(model), 1.1,
+    run = run_closed_loop(model, HoopController(model, config), *initial_state(model), 2.1,
                           record_contact=False, estimator=Blind())
     assert (run.u == 0.0).all() and np.abs(run.nu[200:, 1]).max() > 1.0
     return model, run
@@ -327,3 +327,33 @@ def test_closed_loop_on_the_camera_meets_the_objectives() -> None:
     assert np.isnan(run.extra["xi"][held]).all() and (run.u[held] == 0.0).all()
     assert not np.isnan(run.extra["xi"][FIRST]).any()
 
+
+
+def test_a_start_from_a_long_late_batch_uses_the_recent_frames(swinging_run) -> None:
+    """Issue #16's real-time start on the ideal pole: the node computed ticks 0 and 1,
+    then (its frames late) none until tick K, with the K / 4 frames exposed meanwhile all
+    received. Predicted to K in one RK4 step of the whole gap, the filter diverged
+    (`ValueError: non-finite accelerations` at K = 400, the hoop swinging under u = 0 for
+    2 s) and the history (counted in the filter's nodes) let frames seconds old in. Now
+    one prediction per tick: the frames older than the history are rejected as such, the
+    start uses the recent ones and its rates are within 3 standard deviations."""
+    model, run = swinging_run
+    K = run.t.size - 1
+    est = CameraHoopEstimator(model, T, TPF, 0.01)
+    for k in (0, 1):
+        est.advance(k, np.zeros(2), None if k == 0 else (run.u[0], run.q[1, 5:], run.nu[1, 2:]))
+        est.pole(k, run.q[k, 5:])
+        assert est.fuse(k) is None
+    for k in range(2, K + 1):
+        est.pole(k, run.q[k, 5:])
+    frames = range(0, K - 1, TPF)
+    for k_e in frames:
+        est.add_frame(k_e, exact_frame(model, run, k_e))
+    est.advance(K, np.zeros(2), (run.u[K - 1], run.q[K, 5:], run.nu[K, 2:]))
+    e = est.fuse(K)
+    in_history = [k_e for k_e in frames if k_e >= K - est.filter.config.history / T - 1e-9]
+    c = est.counters
+    assert c.history_rejected == len(frames) - len(in_history) > 0
+    assert c.fused == len(in_history) and c.gated == 0
+    std = np.sqrt(np.diag(e.covariance)[5:])
+    assert (np.abs(e.nu_h - run.nu[K, :2]) < 3.0 * std).all(), (e.nu_h, run.nu[K, :2], std)

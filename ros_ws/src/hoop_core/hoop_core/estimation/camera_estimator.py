@@ -285,13 +285,19 @@ class CameraHoopEstimator:
             start = self._pole_state or (q_p, qp_dot)
             self._pole_state = (q_p, qp_dot)
             acceleration = HeldInputMotion(self.model, u, start, (q_p, qp_dot), dt)
-        self.filter.predict(self._tick * T, dt, acceleration)
-        if self._candidate is not None:
-            try:
-                self._candidate.predict(self._tick * T, dt, acceleration)
-                self._candidate.state  # noqa: B018 (computed now, so that it fails here)
-            except (ValueError, np.linalg.LinAlgError):
-                self._candidate = None  # its prediction diverged: no track to re-acquire
+        # One prediction per tick of the gap (a tick not computed: the node behind): one
+        # RK4 step over many ticks diverges, and the filter's history is counted in nodes.
+        for j in range(k - self._tick):
+            t, step = (self._tick + j) * T, acceleration
+            if j and not isinstance(acceleration, np.ndarray):
+                step = acceleration.after(j * T)
+            self.filter.predict(t, T, step)
+            if self._candidate is not None:
+                try:
+                    self._candidate.predict(t, T, step)
+                    self._candidate.state  # noqa: B018 (computed now, so that it fails here)
+                except (ValueError, np.linalg.LinAlgError):
+                    self._candidate = None  # its prediction diverged: no track to re-acquire
         self._tick = k
 
     def _begin(self, k: int) -> None:
