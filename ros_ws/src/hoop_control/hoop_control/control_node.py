@@ -38,14 +38,18 @@ Modes:
   the hoop sample of a vision tick), without waiting for the rest of hoop_sim's tick
   (poses, markers, /clock) nor for the camera's frames (another process: a frame that
   comes after its tick is fused at the next one, by the delayed-measurement filter;
-  only the first estimate is waited for). A timer of period control_period on the
+  the first estimate's frames are waited for until the tick's watchdog period, no
+  longer: then the tick is computed without them, u = 0 as the offline loop before an
+  estimate, and the frames are fused when they come). A timer of period control_period on the
   node's clock is the watchdog: with use_sim_time (the default) that clock is /clock,
   which hoop_sim paces to the wall clock and publishes last in each tick, so the timer
   fires once per tick (following real_time_factor without knowing it); a state its
   inputs never completed is computed then with what is there (the latest F/T
   reading), and timer periods without a new state are counted (and end in the safe
   hold after hold_after). Each state is computed at most once; skipped states and
-  missing hoop inputs are counted.
+  missing hoop inputs are counted. An estimator that raises (in the tick or fusing a
+  late frame) begins the safe hold (ControlTick.estimator_failed: logged, reported as
+  safe_hold and estimator_error on /diagnostics); the node never dies of it.
 
 Arm mode (`plant: talos_arm`, with arm_scenario, grasp and pole_mass as hoop_sim's):
 /pole/joint_states carries TALOS's 7 arm joints; the pole state for the controller and the
@@ -124,7 +128,7 @@ from hoop_core.control.controller import (
     paper_gamma_dot_d,
 )
 from hoop_core.control.degraded import tick_policy
-from hoop_core.control.tick import ControlTick, stop_message
+from hoop_core.control.tick import ESTIMATOR_ERRORS, ControlTick, stop_message
 from hoop_core.estimation.camera_estimator import HoopEstimate, Prior
 from hoop_core.estimation.estimators import ESTIMATORS, make_estimator
 from hoop_core.model import HoopPoleModel
@@ -483,9 +487,14 @@ class ControlNode(GraphNode):
         next tick's critical path: the ticks after a late frame were the slow ones (the
         arm: command 4.1 ms after its state, median, against 2.0 ms on the other ticks)."""
         core = self.estimator.core
-        if self._last_tick is None or k_e + core.latency_ticks > self._last_tick:
+        if (self._last_tick is None or k_e + core.latency_ticks > self._last_tick
+                or self.tick.estimator_error is not None):
             return
-        self.estimator.estimate = core.fuse(self._last_tick)
+        try:
+            self.estimator.estimate = core.fuse(self._last_tick)
+        except ESTIMATOR_ERRORS as error:
+            self.tick.estimator_failed(error, self._last_tick + 1, self._latest[1])
+            self._say_safe_hold()
 
     def _timer_step(self) -> None:
         """Realtime watchdog, once per period of the node's clock: a period without a new
@@ -504,18 +513,25 @@ class ControlNode(GraphNode):
         self._idle_streak = 0
         self._timer_tick = k
         if self._last_tick is None or k > self._last_tick:
-            self._realtime_step()
+            self._realtime_step(watchdog=True)
 
-    def _realtime_step(self) -> None:
-        """Realtime: compute the latest state (once per state)."""
+    def _realtime_step(self, watchdog: bool = False) -> None:
+        """Realtime: compute the latest state (once per state); from the watchdog
+        (`watchdog`), without the camera's first frames if they have not come."""
         k, q_p, qp_dot = self._latest
         if self.arm is not None and not (self.arm.has_reading(k) and (
                 self._commands or self.estimator.awaited(k) is None)):
             # The arm's first command waits for the tick's F/T reading and hoop input (a
             # held u = 0 would throw the arm off its orbit); their arrival calls us again.
             return
-        if self.estimator.estimate is None and self.estimator.awaited(k) is not None:
-            return  # the first hoop input due is not in yet: wait for it (as lockstep)
+        camera_late = watchdog and self.estimator.name == "camera"
+        if (not camera_late and self.estimator.estimate is None
+                and self.estimator.awaited(k) is not None):
+            # The first hoop input due is not in yet: wait for it (as lockstep); the
+            # camera's (another process's) only until the watchdog's period (issue #16:
+            # its first frames came 0.24-0.44 s late, the node waited for them and sent 2
+            # commands in 3.8 s). hoop_sim's truth sample comes within its tick.
+            return
         if self._last_tick is not None:
             self._skipped_states += k - self._last_tick - 1
         self._compute(k, q_p, qp_dot)
@@ -611,8 +627,12 @@ class ControlNode(GraphNode):
             coords = dict(zip(CONTACT_COORDS, estimate.q_c, strict=True))
             values.update(estimate_age=estimate.age, gamma_dot=estimate.nu_h[0],
                           **{name: coords[name] for name in ("psi", "z_o", "phi")})
-        values.update(self.estimator.values(), hold_ticks=self.tick.hold_ticks,
-                      limited_ticks=self.tick.limited_ticks)
+        failed = self.tick.estimator_error
+        if failed is None:  # a failed estimator's state is not read again
+            values.update(self.estimator.values())
+        else:
+            values["estimator_error"] = failed
+        values.update(hold_ticks=self.tick.hold_ticks, limited_ticks=self.tick.limited_ticks)
         cold = self.tick.cold_start
         if cold is not None:
             values.update(cold_start_ticks=cold.ticks, law_start_time=cold.law_start)
@@ -636,7 +656,7 @@ class ControlNode(GraphNode):
         if hold is not None:
             values.update(safe_hold=hold.reason, safe_hold_since=hold.since)
             return WARN, f"safe hold: {hold.reason}", values
-        if self._commands and self.estimator.stale:
+        if self._commands and failed is None and self.estimator.stale:
             return WARN, "running, hoop estimate stale", values
         if self.arm is not None and self.arm.controller.warning:
             return WARN, f"running, arm: {self.arm.controller.last_event}", values

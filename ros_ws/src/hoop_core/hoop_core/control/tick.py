@@ -10,7 +10,10 @@ measured pole state, the hoop's samples or frames: `hoop_core.estimation.estimat
    tick's pole state, for the camera's prediction under the held input);
 2. the safe hold begins (latched) once the estimate has been stale for longer than
    `hold_after` [s] (`enter_safe_hold` lets the caller begin it for other reasons, e.g.
-   the node's pole states going silent in real time);
+   the node's pole states going silent in real time); an estimator that raises (a
+   diverged prediction: ESTIMATOR_ERRORS) begins it too, with the reason in
+   `estimator_error` (latched: the estimator is not called again; the hold runs on the
+   last estimate, flagged stale, or is u = 0 before any);
 3. the output: without an estimate yet, `hold_output` (u = 0); in the safe hold, the
    pole held still (`SafeHold`); with a cold start (`cold_start`), the pole held at its
    first pose until the estimate is good (`hoop_core.control.cold_start`), then, from the
@@ -37,11 +40,13 @@ from hoop_core.control.controller import ControlOutput, HoopController
 from hoop_core.control.degraded import DegradedHold, DegradedReaction
 from hoop_core.control.safe_hold import SafeHold
 from hoop_core.estimation.camera_estimator import HoopEstimate
-from hoop_core.estimation.estimators import HoopEstimator
+from hoop_core.estimation.estimators import Command, HoopEstimator
 from hoop_core.model import HoopPoleModel
 
 # What the law may raise on a state outside its domain: the tick's stop.
 LAW_ERRORS = (HoopControlDomainError, ValueError, np.linalg.LinAlgError)
+# What an estimator may raise (a diverged prediction or update): the safe hold, not a crash.
+ESTIMATOR_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
 def hold_output(m: int) -> ControlOutput:
@@ -99,6 +104,8 @@ class ControlTick:
         self.last_out: ControlOutput | None = None
         self.hold_ticks = 0  # ticks commanded u = 0 for want of a hoop estimate
         self.limited_ticks = 0  # ticks whose input the actuators limited (`applied`)
+        self.estimator_error: str | None = None  # why the estimator failed (latched)
+        self._estimate: HoopEstimate | None = None  # the last estimate the tick used
         self._state_est: tuple[np.ndarray, np.ndarray] | None = None
         self._nan_q, self._nan_nu = np.full(model.nq, np.nan), np.full(model.nv, np.nan)
 
@@ -107,6 +114,29 @@ class ControlTick:
         if self.safe_hold is None:
             self.safe_hold = SafeHold(self.model, np.array(q_p, dtype=float), why,
                                       k * self.control_period, period=self.control_period)
+
+    def estimator_failed(self, error: object, k: int, q_p: np.ndarray) -> str:
+        """The estimator raised `error` at tick k (in the tick, or where the caller ran it,
+        e.g. the node fusing a late frame): latched, the safe hold from tick k at q_p;
+        returns the reason."""
+        if self.estimator_error is None:
+            self.estimator_error = f"estimator: {error} at t = {k * self.control_period:.3f} s"
+            self.enter_safe_hold(self.estimator_error, k, q_p)
+        return self.estimator_error
+
+    def _estimate_of(self, k: int, v_p: np.ndarray, command: Command | None, q_p: np.ndarray
+                     ) -> tuple[HoopEstimate | None, str | None]:
+        """The estimate of tick k and the reason the safe hold began on it (the
+        estimator's failure), or its last estimate, stale, once it has failed."""
+        began = None
+        if self.estimator_error is None:
+            try:
+                self._estimate = self.estimator.step(k, v_p, command)
+                return self._estimate, None
+            except ESTIMATOR_ERRORS as error:
+                began = self.estimator_failed(error, k, q_p)
+        last = self._estimate
+        return (None if last is None else dataclasses.replace(last, stale=True)), began
 
     def applied(self, u_applied: np.ndarray) -> None:
         """The actuators applied u_applied [N, N m] for the last tick's command (TALOS's
@@ -132,8 +162,8 @@ class ControlTick:
         t = k * self.control_period
         last = self.last_out
         command = None if last is None else (last.u, q_p, qp_dot)
-        estimate = self.estimator.step(k, np.zeros(2) if last is None else last.v_p, command)
-        began = None
+        estimate, began = self._estimate_of(k, np.zeros(2) if last is None else last.v_p,
+                                            command, q_p)
         if (self.safe_hold is None and estimate is not None and estimate.stale
                 and estimate.age > self.hold_after):
             began = f"hoop estimate stale for {estimate.age:.3f} s"
