@@ -35,6 +35,7 @@ from hoop_core.arm.talos import TalosArm
 from hoop_core.closed_loop import run_closed_loop
 from hoop_core.control.cold_start import ColdStartConfig
 from hoop_core.control.controller import ControllerConfig, HoopController
+from hoop_core.control.degraded import DEFAULT_POLICY, DegradedPolicy, DegradedReaction
 from hoop_core.estimation.camera_estimator import handover_prior
 from hoop_core.estimation.loop_estimators import make_loop_estimator
 from hoop_core.integrate import Trajectory
@@ -185,7 +186,10 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
                         plant_changes: Mapping[str, float] | None = None,
                         late_command_rate: float = 0.0, late_seed: int = 0,
                         late_policy: str = DEFAULT_LATE_POLICY,
-                        controller_config: ControllerConfig | None = None) -> ArmLoopRun:
+                        controller_config: ControllerConfig | None = None,
+                        measured_pole: bool = True,
+                        degraded_policy: DegradedPolicy | None = DEFAULT_POLICY
+                        ) -> ArmLoopRun:
     """Run the loop on the arm plant for `duration` [s] from `start` = (q0, nu0), an
     xy_rxry model state (default: the scenario's steady orbit, `steady_orbit_state`).
     estimator: the hoop estimator's name (`loop_estimators.ESTIMATORS`); camera and
@@ -200,7 +204,11 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
     that probability (seeded by late_seed) and the torque plant applies
     `hoop_core.late_command.late_command(late_policy, ...)` instead, as hoop_sim does in
     real time (`LateCommandPlant` around the torque plant); controller_config: the hoop
-    controller's (default the scenario's)."""
+    controller's (default the scenario's). The camera's: measured_pole, its prediction
+    under the pole's measured motion (`CameraHoopEstimator`: the torque layer does not
+    always realize the model's pole under u; False: the model's pole, as on the ideal
+    pole); degraded_policy, the control tick's reaction to a degraded estimate
+    (`hoop_core.control.degraded.DegradedReaction`, as on the ideal pole; None: none)."""
     if isinstance(scenario, str):
         scenario = ArmSetup.named(scenario, grasp, pole_mass, shaping).scenario
     plant, controller = build_arm_loop(scenario, grasp, pole_mass, shaping, plant_changes,
@@ -219,9 +227,12 @@ def run_arm_closed_loop(scenario: ArmScenario | str = DEFAULT_ARM_SCENARIO,
         return (*plant.coupled.hoop_pose_world(q), *plant.coupled.pole_pose_world(q))
 
     hoop = make_loop_estimator(estimator, controller.model, timing.control_period,
-                               timing.ticks_per_frame, camera, seed, prior, true_poses)
+                               timing.ticks_per_frame, camera, seed, prior, true_poses,
+                               measured_pole=measured_pole)
+    reaction = (DegradedReaction(controller.config.backstepping, degraded_policy)
+                if estimator == "camera" and degraded_policy is not None else None)
     run = run_closed_loop(plant, controller, q0, nu0, duration, timing, progress,
-                          record_contact=False, estimator=hoop,
+                          record_contact=False, estimator=hoop, reaction=reaction,
                           cold_start=None if handover else ColdStartConfig())
     shaping = plant.shaping
     return ArmLoopRun(run=run, log=plant.log(), arm=plant.arm, scenario=scenario,

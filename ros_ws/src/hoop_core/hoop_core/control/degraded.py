@@ -76,6 +76,9 @@ class DegradedPolicy:
             raise ValueError(f"hold_after must be positive [s], got {self.hold_after}")
 
 
+DEFAULT_POLICY = DegradedPolicy()  # the default (`run_arm_closed_loop`'s argument)
+
+
 def _ramp(low: float, duration: float) -> float:
     """The rate [1/s] of a linear climb from low to 1 in duration [s] (inf: at once)."""
     return math.inf if duration == 0.0 or low == 1.0 else (1.0 - low) / duration

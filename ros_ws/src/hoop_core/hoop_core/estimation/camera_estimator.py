@@ -192,7 +192,9 @@ class CameraHoopEstimator:
     state at the first tick (None: from the first fused frame); degraded_std (7) and
     degraded_clear: the degraded flag's bounds; reacquire_frames: the re-acquisition
     rule's count; start_max_gap_frames: the longest gap [frame periods] between the
-    frames that give the rates (module docstring)."""
+    frames that give the rates (module docstring); measured_pole: predict the hoop under
+    the pole's measured motion, not the model's pole under u (`HeldInputMotion`; TALOS's
+    arm, whose torque layer does not always realize the model's pole)."""
 
     model: HoopPoleModel
     control_period: float
@@ -205,6 +207,7 @@ class CameraHoopEstimator:
     degraded_clear: float = DEGRADED_CLEAR
     reacquire_frames: int = REACQUIRE_FRAMES
     start_max_gap_frames: int = START_MAX_GAP_FRAMES
+    measured_pole: bool = False
     counters: FrameCounters = field(default_factory=FrameCounters, init=False)
     last_fused: list[tuple[int, ContactMeasurement]] = field(default_factory=list, init=False)
 
@@ -284,7 +287,8 @@ class CameraHoopEstimator:
             u, q_p, qp_dot = (np.asarray(c, dtype=float).copy() for c in command)
             start = self._pole_state or (q_p, qp_dot)
             self._pole_state = (q_p, qp_dot)
-            acceleration = HeldInputMotion(self.model, u, start, (q_p, qp_dot), dt)
+            acceleration = HeldInputMotion(self.model, u, start, (q_p, qp_dot), dt,
+                                           measured_pole=self.measured_pole)
         self.filter.predict(self._tick * T, dt, acceleration)
         if self._candidate is not None:
             try:

@@ -144,9 +144,10 @@ class CameraEstimator:
 
     def __init__(self, model: HoopPoleModel, control_period: float, ticks_per_frame: int,
                  latency: float, filter_config: HoopFilterConfig | None = None,
-                 prior: Prior | None = None) -> None:
+                 prior: Prior | None = None, measured_pole: bool = False) -> None:
         self.core = CameraHoopEstimator(model, control_period, ticks_per_frame, latency,
-                                        filter_config or FILTER_CONFIG, prior=prior)
+                                        filter_config or FILTER_CONFIG, prior=prior,
+                                        measured_pole=measured_pole)
         self._T = control_period
         self.estimate: HoopEstimate | None = None  # the last step's
 
@@ -202,12 +203,15 @@ class CameraEstimator:
 
 
 def make_estimator(name: str, model: HoopPoleModel, control_period: float,
-                   ticks_per_frame: int, latency: float, prior: Prior | None = None
-                   ) -> TruthSamples | CameraEstimator:
+                   ticks_per_frame: int, latency: float, prior: Prior | None = None,
+                   measured_pole: bool = False) -> TruthSamples | CameraEstimator:
     """The estimator named `name` (one of ESTIMATORS); prior: the camera estimator's
-    hand-over prior (e.g. `ArmSetup.orbit_prior`: the arm starts on its steady orbit)."""
+    hand-over prior (e.g. `ArmSetup.orbit_prior`: the arm starts on its steady orbit);
+    measured_pole: the camera's prediction under the pole's measured motion (TALOS's
+    arm, `CameraHoopEstimator`)."""
     if name == "truth_samples":
         return TruthSamples(model, control_period, ticks_per_frame)
     if name == "camera":
-        return CameraEstimator(model, control_period, ticks_per_frame, latency, prior=prior)
+        return CameraEstimator(model, control_period, ticks_per_frame, latency, prior=prior,
+                               measured_pole=measured_pole)
     raise ValueError(f"unknown estimator {name!r}; expected one of {ESTIMATORS}")

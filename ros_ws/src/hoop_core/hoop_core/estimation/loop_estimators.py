@@ -66,18 +66,20 @@ class CameraLoopEstimator:
     prior: the estimator's hand-over prior (`camera_estimator.handover_prior`); poses:
     the plant's true poses at the tick (what the graph's camera sees: /hoop/pose_truth,
     /pole/pose_truth; default: the model's at the state the loop gives, which on TALOS's
-    arm lacks the pole's residual z and alpha3)."""
+    arm lacks the pole's residual z and alpha3); measured_pole: the estimator's
+    prediction under the pole's measured motion (TALOS's arm, `CameraHoopEstimator`)."""
 
     def __init__(self, model: HoopPoleModel, control_period: float, ticks_per_frame: int,
                  camera: CameraConfig | None = None, seed: int = 0,
                  filter_config: HoopFilterConfig | None = None,
-                 prior: Prior | None = None, poses: WorldPoses | None = None) -> None:
+                 prior: Prior | None = None, poses: WorldPoses | None = None,
+                 measured_pole: bool = False) -> None:
         camera = camera or CameraConfig()
         self.model = model
         self.sensor = camera.sensor(model.params, seed)
         self.estimator = CameraEstimator(model, control_period, ticks_per_frame,
                                          camera.latency, filter_config or FILTER_CONFIG,
-                                         prior=prior)
+                                         prior=prior, measured_pole=measured_pole)
         self._T, self._ticks_per_frame = control_period, ticks_per_frame
         self._poses = poses
 
@@ -97,15 +99,16 @@ ERROR_NAMES = ("gamma", "psi", "z_o", "theta", "phi", "gamma_rate", "psi_rate")
 def make_loop_estimator(name: str, model: HoopPoleModel, control_period: float,
                         ticks_per_frame: int, camera: CameraConfig | None = None,
                         seed: int = 0, prior: Prior | None = None,
-                        poses: WorldPoses | None = None) -> LoopEstimator:
+                        poses: WorldPoses | None = None, measured_pole: bool = False
+                        ) -> LoopEstimator:
     """The offline sensors and estimator named `name` (ESTIMATORS); camera, seed, prior
-    (hand-over) and poses (the plant's true poses) are the camera's
-    (`CameraLoopEstimator`)."""
+    (hand-over), poses (the plant's true poses) and measured_pole (the prediction under
+    the pole's measured motion) are the camera's (`CameraLoopEstimator`)."""
     if name == "truth_samples":
         return TruthSampleEstimator(model, control_period, ticks_per_frame)
     if name == "camera":
         return CameraLoopEstimator(model, control_period, ticks_per_frame, camera, seed,
-                                   prior=prior, poses=poses)
+                                   prior=prior, poses=poses, measured_pole=measured_pole)
     raise ValueError(f"unknown estimator {name!r}; expected one of {ESTIMATORS}")
 
 
