@@ -90,6 +90,8 @@ def serial(tmp_path_factory) -> tuple[Path, dict]:
     ({"basin": ["z_o", "psi"]}, "basin must name two different varied names"),
     ({"plant": "talos_arm", "fixed": {"plant.friction": 0.3}}, "not supported on talos_arm"),
     ({"estimator": "camera", "fixed": {"plant.l_h": 0.31}}, "not supported with estimator"),
+    ({"estimator": "camera", "cold_start": "yes"}, "cold_start must be true or false"),
+    ({"cold_start": True}, "cold_start needs estimator: camera"),
 ])
 def test_bad_specs_are_refused_before_any_trial(tmp_path, capsys, changes, message) -> None:
     """A malformed spec: ValueError with the reason; the CLI exits 2 naming it and writes
@@ -332,6 +334,38 @@ def test_arm_trial_runs_from_the_launch_state() -> None:
     assert row["z_o"] == 0.25 and not row["captured"]
     assert np.isfinite(row["residual_z_abs_max"]) and row["residual_z_abs_max"] < 1e-3
     assert np.isfinite(row["verdict_contact_normal_min"])
+
+
+@pytest.mark.parametrize("cold_start", [False, True])
+def test_cold_start_spec_hands_the_camera_nothing(monkeypatch, cold_start) -> None:
+    """`cold_start: true`: the arm's camera estimator is handed no start state
+    (`run_arm_closed_loop(handover=False)`, the pole held until the estimate is good) and
+    the ideal pole's loop gets the cold start; false: the hand-over, no cold start."""
+    import hoop_core.arm.closed_loop as arm_loop
+    from hoop_core.sweep import trial
+
+    seen: dict[str, object] = {}
+
+    class Stop(Exception):
+        pass
+
+    def arm(*args, **kwargs):
+        seen["handover"] = kwargs["handover"]
+        raise Stop
+
+    def ideal(*args, **kwargs):
+        seen["cold_start"] = kwargs["cold_start"]
+        raise Stop
+
+    monkeypatch.setattr(arm_loop, "run_arm_closed_loop", arm)
+    monkeypatch.setattr(trial, "run_closed_loop", ideal)
+    for plant in ("talos_arm", "ideal"):
+        spec = parse_spec({**SPEC, "plant": plant, "estimator": "camera", "vary": {},
+                           "cold_start": cold_start})
+        with pytest.raises(Stop):
+            run_trial(spec, 0)
+    assert seen["handover"] is not cold_start
+    assert (seen["cold_start"] is not None) is cold_start
 
 
 def test_vision_spec_judges_the_hoop_objectives(tmp_path) -> None:

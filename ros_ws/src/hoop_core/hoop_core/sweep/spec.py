@@ -6,7 +6,11 @@ time per trial [s], the number of trials, the seed, the values `fixed` for every
 the distributions drawn per trial (`vary`: `uniform: [lo, hi]`, `normal: [mean, std]`,
 `choice: [values]`), the criteria (`capture`: SPEC §8; `vision`: the hoop objectives of
 SPEC §7.5 used by the camera study, `hoop_core.sweep.criteria`) and optionally `basin:
-[a, b]`, the two varied names of the report's basin picture.
+[a, b]`, the two varied names of the report's basin picture, and `cold_start: true`
+(estimator camera only: the estimator is handed nothing, the pole held at its start
+pose until the estimate is good, `hoop_core.control.cold_start`; default false: on the
+arm the camera estimator is handed the start's hoop state, on the ideal pole u = 0
+until its first estimate).
 
 Names (`NAMES`, `is_known_name`): the initial-state names of `hoop-offline --init`
 (`hoop_core.scenario.state_names` of the xy_rxry model); the camera's `pixel_noise` [px],
@@ -47,7 +51,7 @@ LATE_NAME = "late_command_rate"
 PLANT_NAMES = ("m_h", "l_h", "r_h", "pole_mass", "friction")
 KINDS = ("uniform", "normal", "choice")
 KEYS = ("name", "plant", "physics", "estimator", "duration", "trials", "seed", "fixed",
-        "vary", "criteria", "basin")
+        "vary", "criteria", "basin", "cold_start")
 REQUIRED = ("name", "plant", "duration", "trials", "seed", "criteria")
 
 
@@ -157,6 +161,7 @@ class SweepSpec:
     fixed: dict[str, float] = field(default_factory=dict)
     vary: dict[str, Distribution] = field(default_factory=dict)
     basin: tuple[str, str] | None = None
+    cold_start: bool = False
 
     def with_trials(self, trials: int) -> SweepSpec:
         """The same spec with another number of trials (positive integer)."""
@@ -250,11 +255,16 @@ def parse_spec(data: object) -> SweepSpec:
                 or any(name not in vary for name in basin) or basin[0] == basin[1]):
             raise ValueError(f"basin must name two different varied names, got {basin!r}")
         basin = (basin[0], basin[1])
+    cold_start = data.get("cold_start", False)
+    if not isinstance(cold_start, bool):
+        raise ValueError(f"cold_start must be true or false, got {cold_start!r}")
+    if cold_start and estimator != "camera":
+        raise ValueError(f"cold_start needs estimator: camera (got {estimator})")
     return SweepSpec(name=data["name"], plant=plant, duration=duration,
                      trials=_integer(data["trials"], "trials", 1),
                      seed=_integer(data["seed"], "seed", 0), criteria=criteria,
                      physics=physics, estimator=estimator, fixed=fixed, vary=vary,
-                     basin=basin)
+                     basin=basin, cold_start=cold_start)
 
 
 def load_spec(path: Path | str) -> SweepSpec:

@@ -12,8 +12,10 @@ Table I, the `default` controller for gamma_dot_d = 4 pi r_p / l_h and z_od = 0.
 degraded reaction, `hoop_core.control.degraded`), and as
 `hoop_core.arm.closed_loop.run_arm_closed_loop` builds it on TALOS's arm (scenario
 `spin1.5_lh045`, near-top grasp, 0.5 kg pole; the camera estimator handed the start's
-hoop state). The start: SPEC §4's initial state with the spec's initial-state names
-applied, as `--init` does (`hoop_core.scenario.initial_state`; on the arm the scenario's
+hoop state, or nothing with the spec's cold_start: then on either plant the pole held
+at its start pose until the estimate is good). The start: SPEC §4's initial state with
+the spec's initial-state names applied, as `--init` does
+(`hoop_core.scenario.initial_state`; on the arm the scenario's
 `ArmScenario.initial_state`, the paper's start with the scenario's spin); the pole at
 its nominal pose at rest (q_p = 0, qp_dot = 0), which on the arm is its nominal
 posture (`ArmPlant.reset` maps the pole state onto the joints by inverse kinematics:
@@ -48,6 +50,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from hoop_core.closed_loop import LoopTiming, run_closed_loop
+from hoop_core.control.cold_start import ColdStartConfig
 from hoop_core.control.controller import ControllerConfig, HoopController, paper_gamma_dot_d
 from hoop_core.control.degraded import DegradedReaction
 from hoop_core.estimation.loop_estimators import estimation_summary, make_loop_estimator
@@ -159,7 +162,8 @@ def _ideal(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
                 if spec.estimator == "camera" else None)
     run = run_closed_loop(plant, controller, q0, nu0, spec.duration, timing,
                           estimator=estimator, record_contact=spec.physics == "model",
-                          reaction=reaction)
+                          reaction=reaction,
+                          cold_start=ColdStartConfig() if spec.cold_start else None)
     summary = summarize(run, true, "xy_rxry", gamma_dot_d, Z_OD, math.nan)
     summary["late_commands"] = getattr(plant, "late_ticks", 0)
     if spec.estimator == "camera":
@@ -182,6 +186,7 @@ def _arm(spec: SweepSpec, d: TrialDraw) -> tuple[Trajectory, dict, dict]:
     logging.getLogger("hoop_core.arm.inertia_shaping").setLevel(logging.ERROR)
     arm_run = run_arm_closed_loop(scenario, spec.duration, start, estimator=spec.estimator,
                                   camera=CameraConfig(**camera_fields), seed=d.camera_seed,
+                                  handover=not spec.cold_start,
                                   plant_changes=changes or None,
                                   late_command_rate=rate, late_seed=d.late_seed,
                                   late_policy=LATE_POLICY)
