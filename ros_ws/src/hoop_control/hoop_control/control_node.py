@@ -244,10 +244,12 @@ class ControlNode(GraphNode):
         # The joints of /pole/joint_states: the pole coordinates, or the arm's joints.
         self._joint_names = self._pole_names if self.arm is None else self.arm.joint_names
         # On the arm, hoop_sim starts on the steady orbit unless it starts from a launch
-        # state (cold_start): the camera is then handed the orbit's state.
+        # state (cold_start): the camera is then handed the orbit's state. On the arm the
+        # camera predicts the hoop under the pole's measured motion (as run_arm_closed_loop).
         self.estimator = make_estimator(
             s.estimator, self.model, s.control_period, s.ticks_per_frame, s.latency,
-            None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior())
+            None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior(),
+            measured_pole=s.arm is not None)
         # The camera's estimate is judged by the degraded reaction (module docstring).
         stale_hold, reaction = tick_policy(s.estimator, s.config.backstepping, s.hold_after)
         self.tick = ControlTick(self.model, HoopController(self.model, s.config),  # LQR design
