@@ -97,7 +97,10 @@ class HeldInputMotion:
         qp_dd = hermite_pole_acceleration(self.start, self.end_pole, self.period,
                                           self.offset + s)
         M_h, c_h, T_h = self.model.terms(q, nu)[:3]
-        return -np.linalg.solve(M_h, c_h + T_h @ qp_dd)
+        r = -(c_h + T_h @ qp_dd)
+        (a, b), (_, d) = M_h.tolist()  # symmetric positive definite 2 x 2: Cramer's rule
+        det = a * d - b * b
+        return np.array([(d * r[0] - b * r[1]) / det, (a * r[1] - b * r[0]) / det])
 
     def _rates(self, x: np.ndarray, s: float) -> np.ndarray:
         """d x / dt at the hoop state x (7,) s [s] into this motion."""
