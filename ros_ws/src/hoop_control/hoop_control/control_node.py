@@ -251,7 +251,8 @@ class ControlSettings:
         model = model or self.model
         arm = None if self.arm is None else ArmInputs(ArmModeController(self.arm))
         estimator = make_estimator(self.estimator, model, self.control_period,
-                                   self.ticks_per_frame, self.latency, prior)
+                                   self.ticks_per_frame, self.latency, prior,
+                                   measured_pole=self.arm is not None)
         # The camera's estimate is judged by the degraded reaction (module docstring).
         stale_hold, reaction = tick_policy(self.estimator, self.config.backstepping,
                                            self.hold_after)
@@ -270,7 +271,8 @@ class ControlNode(GraphNode):
         self.model = s.model
         self._pole_names = self.model.pole_names
         # On the arm, hoop_sim starts on the steady orbit unless it starts from a launch
-        # state (cold_start): the camera is then handed the orbit's state.
+        # state (cold_start): the camera is then handed the orbit's state. On the arm the
+        # camera predicts the hoop under the pole's measured motion (as run_arm_closed_loop).
         prior = None if s.arm is None or s.cold_start is not None else s.arm.orbit_prior()
         parts = s.tick_parts(prior)
         self.estimator, self.tick, self.arm = parts.estimator, parts.tick, parts.arm

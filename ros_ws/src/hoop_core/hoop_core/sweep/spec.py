@@ -9,8 +9,11 @@ SPEC §7.5 used by the camera study, `hoop_core.sweep.criteria`), optionally the
 (`law`, `LAWS`: `capture`, the working law with the capture strategy of docs/capture.md;
 `working`, the working law alone (SPEC §7, `hoop-offline`'s default); `paper`, the printed
 law; default `capture` for the capture criteria, else `working`; the arm runs its own
-capture strategy `ARM_CAPTURE` only) and optionally `basin: [a, b]`, the two varied names
-of the report's basin picture.
+capture strategy `ARM_CAPTURE` only), optionally `basin: [a, b]`, the two varied names
+of the report's basin picture, and `cold_start: true` (estimator camera only: the
+estimator is handed nothing, the pole held at its start pose until the estimate is good,
+`hoop_core.control.cold_start`; default false: on the arm the camera estimator is handed
+the start's hoop state, on the ideal pole u = 0 until its first estimate).
 
 Names (`NAMES`, `is_known_name`): the initial-state names of `hoop-offline --init`
 (`hoop_core.scenario.state_names` of the xy_rxry model); the camera's `pixel_noise` [px],
@@ -52,7 +55,7 @@ PLANT_NAMES = ("m_h", "l_h", "r_h", "pole_mass", "friction")
 KINDS = ("uniform", "normal", "choice")
 LAWS = ("capture", "working", "paper")
 KEYS = ("name", "plant", "physics", "estimator", "duration", "trials", "seed", "fixed",
-        "vary", "criteria", "law", "basin")
+        "vary", "criteria", "law", "basin", "cold_start")
 REQUIRED = ("name", "plant", "duration", "trials", "seed", "criteria")
 
 
@@ -163,6 +166,7 @@ class SweepSpec:
     fixed: dict[str, float] = field(default_factory=dict)
     vary: dict[str, Distribution] = field(default_factory=dict)
     basin: tuple[str, str] | None = None
+    cold_start: bool = False
 
     def with_trials(self, trials: int) -> SweepSpec:
         """The same spec with another number of trials (positive integer)."""
@@ -260,11 +264,16 @@ def parse_spec(data: object) -> SweepSpec:
                 or any(name not in vary for name in basin) or basin[0] == basin[1]):
             raise ValueError(f"basin must name two different varied names, got {basin!r}")
         basin = (basin[0], basin[1])
+    cold_start = data.get("cold_start", False)
+    if not isinstance(cold_start, bool):
+        raise ValueError(f"cold_start must be true or false, got {cold_start!r}")
+    if cold_start and estimator != "camera":
+        raise ValueError(f"cold_start needs estimator: camera (got {estimator})")
     return SweepSpec(name=data["name"], plant=plant, duration=duration,
                      trials=_integer(data["trials"], "trials", 1),
                      seed=_integer(data["seed"], "seed", 0), criteria=criteria,
                      law=law, physics=physics, estimator=estimator, fixed=fixed, vary=vary,
-                     basin=basin)
+                     basin=basin, cold_start=cold_start)
 
 
 def load_spec(path: Path | str) -> SweepSpec:
