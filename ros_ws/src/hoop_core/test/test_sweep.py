@@ -221,7 +221,7 @@ def test_plant_mismatch_changes_only_the_plant(monkeypatch) -> None:
     seen = {}
 
     def spy(plant, controller, q0, nu0, duration, timing, estimator, record_contact,
-            reaction):
+            reaction, cold_start):
         seen.update(plant=plant, controller=controller, estimator=estimator)
         raise RuntimeError("spied")
 
